@@ -41,10 +41,11 @@ help:
 
 venv: $(INSTALLED)
 
-$(INSTALLED): pyproject.toml
+# pyproject.toml states ranges; constraints.txt pins the exact set this project was tested with.
+$(INSTALLED): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --upgrade pip
-	$(VENV)/bin/pip install -q -e '.[dev]'
+	$(VENV)/bin/pip install -q -c constraints.txt -e '.[dev]'
 	touch $@
 
 test: $(INSTALLED)
