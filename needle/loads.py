@@ -67,6 +67,9 @@ class FitLoads:
     stage2_F1: tuple[float, ...] | None
     stage2_F2: tuple[float, ...] | None
     stage2_X1: tuple[float, ...] | None
+    #: Deepest solved stage-1 depth (m): stage 1 is held at its value there up to the
+    #: switch, not extrapolated (None: no limit).
+    stage1_depth_max: float | None = None
 
     def check_covers(self, first: float, last: float) -> None:
         """Raise LoadsError if the insertion (depths first..last, m) goes deeper than the fits.
@@ -95,6 +98,8 @@ class FitLoads:
             depth_eval = depth
         mm = depth_eval * 1e3
         if self.stage(depth_eval) == 1:
+            if self.stage1_depth_max is not None:
+                mm = min(mm, self.stage1_depth_max * 1e3)
             return np.array([depth]), ramp * np.array([Polynomial(self.stage1_F)(mm) * 1e-3])
         x1 = float(np.clip(Polynomial(self.stage2_X1)(mm) * 1e-3, 0.0, depth))
         f1 = Polynomial(self.stage2_F1)(mm) * 1e-3
@@ -138,7 +143,16 @@ def load_fits(path: str | Path, diameter: float) -> FitLoads:
         raise LoadsError(f"{path}: not valid JSON ({exc})") from None
     if not isinstance(raw, dict) or not isinstance(raw.get("diameters"), dict):
         raise LoadsError(f"{path}: diameters: required object is missing")
+    # Keys are the diameter in mm, as short as exact (the pipeline's paths.diameter_key):
+    # match by value, not by a format.
     key = f"{diameter * 1e3:.2f}"
+    for k in raw["diameters"]:
+        try:
+            if abs(float(k) - diameter * 1e3) < 1e-6:
+                key = k
+                break
+        except ValueError:
+            continue
     if key not in raw["diameters"]:
         have = ", ".join(sorted(raw["diameters"])) or "none"
         raise LoadsError(f"{path}: diameters.{key}: no fits for this diameter (have: {have})")
@@ -167,7 +181,12 @@ def load_fits(path: str | Path, diameter: float) -> FitLoads:
         raise LoadsError(f"{path}: {where}.stage1: null, but the needle starts in stage 1")
     if s2 is None and sw is not None and sw < rng[1]:
         raise LoadsError(f"{path}: {where}.stage2: null, but switch_depth_mm = {sw:g} < {rng[1]:g}")
+    top1 = block.get("stage1_depth_max_mm")
+    if top1 is not None and (isinstance(top1, bool) or not isinstance(top1, int | float)
+                             or not math.isfinite(top1) or top1 < 0):
+        raise LoadsError(f"{path}: {where}.stage1_depth_max_mm: must be a number >= 0 (mm)")
     return FitLoads(
+        stage1_depth_max=None if top1 is None else top1 * 1e-3,
         diameter=diameter,
         depth_range=(rng[0] * 1e-3, rng[1] * 1e-3),
         switch_depth=None if sw is None else sw * 1e-3,

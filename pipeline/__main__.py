@@ -89,7 +89,12 @@ def _run(args: argparse.Namespace) -> None:
         # Written last: its presence means every depth of the sweep is complete.
         write_json(
             args.out / "manifest.json",
-            {"case": args.case, "depths": info, "seconds": round(time.perf_counter() - t0, 1)},
+            {
+                "case": args.case,
+                "depths": info,
+                "files": stages.file_hashes(args.out, cfg.sweep.depths),
+                "seconds": round(time.perf_counter() - t0, 1),
+            },
         )
     elif args.step == "loads":
         _, switch = stages.run_loads(cfg, args.forces, args.out)

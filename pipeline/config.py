@@ -170,6 +170,9 @@ def from_table(cls: type, table: dict[str, Any], path: str = "") -> Any:
     hints = typing.get_type_hints(cls)
     fields = [f for f in dataclasses.fields(cls) if f.init]
     by_key = {config_key(f): f for f in fields}
+    removed = getattr(cls, "REMOVED_KEYS", {})
+    for key in sorted(set(table) & set(removed)):
+        raise ConfigError(f"{prefix}{key}: key no longer used ({removed[key]}); delete it")
     unknown = sorted(set(table) - set(by_key))
     if unknown:
         allowed = ", ".join(sorted(by_key))
@@ -227,8 +230,13 @@ _POS = {"gt": 0.0}
 class Case:
     """One needle diameter of the study (a row of the paper's Table 1). SI units."""
 
+    #: Keys of older configs that nothing reads any more: an error that says so, not a
+    #: silent pass (a value the user edits must never be ignored).
+    REMOVED_KEYS: typing.ClassVar[dict[str, str]] = {
+        "bevel_angle_deg": "the bevel acts through [model] cut_angle"
+    }
+
     diameter: float = dataclasses.field(metadata={"unit": "mm", "gt": 0.0, "le": 5e-3})
-    bevel_angle: float = dataclasses.field(metadata={"unit": "deg", "gt": 0.0, "lt": math.pi / 2})
     insertion_force: float = dataclasses.field(metadata={"unit": "mN", **_POS})
     arc_tip_deflection: float = dataclasses.field(metadata={"unit": "mm", "ge": 0.0})
     passive_exp: float | None = dataclasses.field(default=None, metadata={"unit": "mm", "ge": 0.0})
@@ -301,8 +309,10 @@ class Config:
     tissue_check: Any = None
 
     def case(self, diameter: float) -> Case:
+        from pipeline.paths import diameter_tag
+
         for c in self.cases:
-            if abs(c.diameter - diameter) < 1e-9:
+            if diameter_tag(c.diameter) == diameter_tag(diameter):
                 return c
         raise KeyError(f"no case with diameter {diameter * 1e3:g} mm")
 
@@ -357,18 +367,28 @@ def build_config(raw: dict[str, Any]) -> Config:
     if not _name_ok(name):
         raise ConfigError(f"name = {name!r}: must be a string of letters, digits, '-' or '_'")
     cases = _array_of_tables(raw, "cases", Case)
+    from pipeline import paths
+
     diameters = [c.diameter for c in cases]
-    if len(set(diameters)) != len(diameters):
-        raise ConfigError("cases: two cases have the same diameter_mm")
+    try:
+        paths.check_unique_tags(diameters, paths.diameter_tag, "cases.diameter_mm")
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    sweep = _table(raw, "sweep", Sweep)
+    try:
+        paths.check_unique_tags(sweep.depths, paths.depth_tag, "sweep.depths_mm")
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     fig10 = _table(raw, "fig10", Fig10, required=False)
-    if fig10 is not None and not any(abs(d - fig10.diameter) < 1e-9 for d in diameters):
+    tags = {paths.diameter_tag(d) for d in diameters}
+    if fig10 is not None and paths.diameter_tag(fig10.diameter) not in tags:
         raise ConfigError(
             f"fig10.diameter_mm = {fig10.diameter * 1e3:g}: must be one of the cases' diameters"
         )
     return Config(
         name=name,
         cases=cases,
-        sweep=_table(raw, "sweep", Sweep),
+        sweep=sweep,
         magnets=_array_of_tables(raw, "magnets", Magnet),
         fem=_table(raw, "fem", FemSettings, required=False) or FemSettings(),
         loads=_table(raw, "loads", LoadFitOptions, required=False) or LoadFitOptions(),

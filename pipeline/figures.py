@@ -9,7 +9,7 @@ import numpy as np
 
 from pipeline import paths
 from pipeline.config import Config
-from pipeline.fits import evaluate, read_fits, read_loads_csv
+from pipeline.fits import evaluate, read_fits, read_loads_table
 from pipeline.io import read_columns
 from pipeline.plotting import DOUBLE, save, subplots
 
@@ -17,22 +17,24 @@ __all__ = ["fig7", "fig8"]
 
 
 def fig7(cfg: Config, forces_dir: Path, fits_path: Path, out: Path, diameter: float) -> None:
-    """q(s) of one diameter at its sweep depths, in two panels split at the switch depth.
+    """q(s) of one diameter at its sweep depths, one panel per stage the reduction detected.
 
     Curves are the distributed load; the tip point load (the end pole and the couple's end
-    term, DESIGN §5) is drawn as a marker at the tip, spread over 1 mm (mN/mm = N/m) so it
-    shares the axis.
+    term) is drawn as a marker at the tip, spread over 1 mm (mN/mm = N/m) so it shares the
+    axis.
     """
-    entry = read_fits(fits_path)["diameters"][f"{diameter * 1e3:.2f}"]
+    entry = read_fits(fits_path)["diameters"][paths.diameter_key(diameter)]
     switch = entry["switch_depth_mm"]
     depths = np.asarray(cfg.sweep.depths) * 1e3
-    groups = [depths[depths < switch], depths[depths >= switch]] if switch else [depths]
-    groups = [g for g in groups if g.size]
-    fig, axes = subplots(1, len(groups), width=DOUBLE, aspect=0.36, squeeze=False, sharey=True)
+    in2 = depths >= switch if switch is not None else np.zeros(depths.shape, bool)
+    panels = [
+        (depths[~in2], "stage 1: pull at the tip", "lower left"),
+        (depths[in2], "stage 2: repulsion at the tip", "upper right"),
+    ]
+    panels = [p for p in panels if p[0].size]  # only the stages that were detected
+    fig, axes = subplots(1, len(panels), width=DOUBLE, aspect=0.36, squeeze=False, sharey=True)
     cmap = matplotlib.colormaps["viridis"]
-    titles = ("stage 1: pull at the tip", "stage 2: repulsion at the tip")
-    corners = ("lower left", "upper right")  # where each panel's curves leave room
-    for ax, group, title, corner in zip(axes[0], groups, titles, corners, strict=False):
+    for ax, (group, title, corner) in zip(axes[0], panels, strict=True):
         for k, depth in enumerate(group):
             path = forces_dir / f"{paths.depth_tag(depth * 1e-3)}.csv"
             data = read_columns(
@@ -61,22 +63,40 @@ def fig8(cfg: Config, loads_dir: Path, fits_path: Path, out: Path) -> None:
         ("F1_mN", "$F_1$ (mN)"),
         ("X1_mm", "$X_1$ (mm)"),
     ]
-    for case, colour in zip(cfg.cases, ("C0", "C1", "C2", "C3", "C4", "C5"), strict=False):
+    drawn = {key: False for key, _ in panels}
+    for k, case in enumerate(cfg.cases):
+        colour = f"C{k % 10}"
         tag = paths.diameter_tag(case.diameter)
-        rows = read_loads_csv(loads_dir / f"{tag}.csv")
-        entry = fits[f"{case.diameter * 1e3:.2f}"]
-        depth = np.array([r["depth_mm"] for r in rows])
+        cols = read_loads_table(loads_dir / f"{tag}.csv", cfg.sweep.depths)
+        entry = fits[paths.diameter_key(case.diameter)]
         dense = np.linspace(entry["depth_range_mm"][0], entry["depth_range_mm"][1], 300)
         fitted = evaluate(entry, dense)
         for ax, (key, label) in zip(axes.flat, panels, strict=True):
-            y = np.array([np.nan if r[key] is None else r[key] for r in rows])
-            ax.plot(depth, y, "o", color=colour, label=f"{case.diameter * 1e3:.2f} mm FE")
+            y = cols[key]
+            if np.isfinite(y).any():
+                drawn[key] = True
+                ax.plot(cols["depth_mm"], y, "o", color=colour, label=f"{tag[1:]} mm FE")
             if key in fitted:
                 ax.plot(dense, fitted[key], "-", color=colour, lw=1)
             ax.set_ylabel(label)
+    for ax, (key, _) in zip(axes.flat, panels, strict=True):
+        if not drawn[key]:
+            stage = "1" if key == "F_mN" else "2"
+            ax.text(
+                0.5,
+                0.5,
+                f"no stage-{stage} depths in this sweep",
+                transform=ax.transAxes,
+                ha="center",
+                va="center",
+                color="0.4",
+            )
     for ax in axes[1]:
         ax.set_xlabel("insertion depth (mm)")
-    axes[0, 0].legend()
+    for ax, (key, _) in zip(axes.flat, panels, strict=True):
+        if drawn[key]:
+            ax.legend()
+            break
     fig.suptitle(
         "Equivalent point loads (+ toward the magnet): FE points, cubic/linear fits", fontsize=8
     )

@@ -3,7 +3,7 @@
 Stage 1 (a pull peak at the tip): one force F at the tip with the moment of q
 about the base. Stage 2 (a repulsive tip region and a pull further back): F1 at
 X1, the pull peak's location, and F2 at the tip, each carrying the moment of its
-own region about the base (DESIGN §6). All forces are signed, positive toward
+own region about the base. All forces are signed, positive toward
 the magnet; positions are arc lengths from the needle base. SI units throughout.
 """
 
@@ -15,8 +15,9 @@ from collections.abc import Sequence
 import numpy as np
 
 __all__ = [
-    "PointLoads",
+    "StageLoads",
     "bin_widths",
+    "check_cells",
     "cantilever_tip_deflection",
     "classify",
     "reduce_depth",
@@ -25,11 +26,14 @@ __all__ = [
 
 
 @dataclasses.dataclass(frozen=True)
-class PointLoads:
-    """Point loads equivalent to q(s) at one insertion depth. SI units (m, N).
+class StageLoads:
+    """The paper's staged point loads equivalent to q(s) at one insertion depth. SI (m, N).
 
     ``stage`` is 1 or 2. Stage 1 fills ``F``; stage 2 fills ``F1``, ``X1``, ``F2``.
     ``moment`` is the moment of q about the base (N·m), which the loads reproduce.
+    ``pull_peaks`` counts the separate pull peaks of q (more than one: a single X1 does
+    not represent the load). (``needle.PointLoads`` is another idea: fixed loads at
+    given distances from the tip.)
     """
 
     depth: float
@@ -39,6 +43,7 @@ class PointLoads:
     F1: float | None = None
     X1: float | None = None
     F2: float | None = None
+    pull_peaks: int = 1
 
     def forces(self) -> list[tuple[float, float]]:
         """The point loads as ``(force N, position m from the base)`` pairs."""
@@ -62,6 +67,64 @@ def bin_widths(s: np.ndarray, length: float) -> np.ndarray:
         raise ValueError(f"s: samples must lie in [0, {length * 1e3:g}] mm")
     edges = np.concatenate([[0.0], 0.5 * (s[1:] + s[:-1]), [length]])
     return np.diff(edges)
+
+
+def check_cells(s: np.ndarray, ds: np.ndarray, length: float, what: str = "s_mm") -> None:
+    """Raise a one-line ValueError unless cells ``s ± ds/2`` (m) tile ``[0, length]`` exactly:
+    no gap, overlap or repeat (a force table cut short, with a duplicated row or a damaged
+    number fails here). Edges may differ by the 6 significant digits of a CSV table."""
+    s = np.asarray(s, float)
+    ds = np.asarray(ds, float)
+    if s.size == 0:
+        raise ValueError(f"{what}: no cells")
+    tol = 1e-5 * length
+    lo, hi = s - 0.5 * ds, s + 0.5 * ds
+    if np.any(ds <= 0):
+        row = int(np.flatnonzero(ds <= 0)[0])
+        raise ValueError(f"{what}: cell width ds_mm <= 0 at row {row}")
+    if abs(lo[0]) > tol:
+        raise ValueError(f"{what}: first cell starts at {lo[0] * 1e3:g} mm, not at the base (0)")
+    gaps = np.flatnonzero(np.abs(lo[1:] - hi[:-1]) > tol)
+    if gaps.size:
+        row = int(gaps[0]) + 1
+        raise ValueError(
+            f"{what}: cells at rows {row - 1} and {row} leave a gap or overlap "
+            f"({hi[row - 1] * 1e3:g} vs {lo[row] * 1e3:g} mm): a damaged or duplicated row"
+        )
+    if abs(hi[-1] - length) > tol:
+        raise ValueError(
+            f"{what}: cells end at {hi[-1] * 1e3:g} mm, not at the tip ({length * 1e3:g} mm): "
+            "a truncated table"
+        )
+
+
+#: Pull peaks narrower than this (m) are sampling noise, not separate pulls: q is
+#: smoothed over this length before peaks are counted.
+PEAK_SMOOTHING = 5e-3
+
+
+def count_pull_peaks(s: np.ndarray, q: np.ndarray, end_zone: float, rel: float = 0.3) -> int:
+    """Separate maxima of the pull (q > 0) away from the needle's two end zones.
+
+    q is averaged over :data:`PEAK_SMOOTHING`; a peak counts when its prominence is at
+    least ``rel`` of the largest smoothed pull.
+    """
+    from scipy.ndimage import uniform_filter1d
+    from scipy.signal import find_peaks
+
+    s = np.asarray(s, float)
+    q = np.asarray(q, float)
+    keep = (s > end_zone) & (s < s[-1] - end_zone)
+    if keep.sum() < 3:
+        return 0
+    spacing = float(np.median(np.diff(s[keep])))
+    window = max(1, round(PEAK_SMOOTHING / spacing))
+    pull = uniform_filter1d(np.clip(q[keep], 0.0, None), window, mode="constant")
+    top = float(pull.max())
+    if top <= 0:
+        return 0
+    peaks, _ = find_peaks(np.r_[0.0, pull, 0.0], prominence=rel * top)
+    return int(peaks.size)
 
 
 def _tip_region_start(s: np.ndarray, f: np.ndarray, depth: float, end_zone: float) -> int:
@@ -113,7 +176,7 @@ def reduce_depth(
     moment_tol: float = 0.05,
     ds: np.ndarray | None = None,
     end_zone: float = 2e-3,
-) -> PointLoads:
+) -> StageLoads:
     """Point loads of one load distribution.
 
     Parameters
@@ -140,8 +203,9 @@ def reduce_depth(
     i0 = _tip_region_start(s, f, depth, end_zone)
     if stage is None:
         stage = 2 if _is_stage2(s, f, i0, moment_tol) else 1
+    peaks = count_pull_peaks(s, q, end_zone)
     if stage == 1:
-        return PointLoads(depth=depth, stage=1, moment=moment, F=moment / depth)
+        return StageLoads(depth=depth, stage=1, moment=moment, F=moment / depth, pull_peaks=peaks)
     if stage != 2:
         raise ValueError(f"stage: must be 1 or 2, got {stage}")
     if i0 == 0:
@@ -151,14 +215,22 @@ def reduce_depth(
     j0 = int(np.searchsorted(s, end_zone))
     j0 = j0 if j0 < i0 else 0
     x1 = _peak_location(s[j0:i0], q[j0:i0])
-    return PointLoads(depth=depth, stage=2, moment=moment, F1=m_pull / x1, X1=x1, F2=m_tip / depth)
+    return StageLoads(
+        depth=depth,
+        stage=2,
+        moment=moment,
+        F1=m_pull / x1,
+        X1=x1,
+        F2=m_tip / depth,
+        pull_peaks=peaks,
+    )
 
 
 def reduce_sweep(
     samples: Sequence[tuple[float, np.ndarray, np.ndarray, np.ndarray | None]],
     moment_tol: float = 0.05,
     end_zone: float = 2e-3,
-) -> tuple[list[PointLoads], float | None]:
+) -> tuple[list[StageLoads], float | None]:
     """Reduce a depth sweep and find the switch depth from the data.
 
     ``samples`` are ``(depth, s, q, ds)`` in increasing depth. The switch depth

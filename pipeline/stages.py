@@ -15,6 +15,7 @@ import json
 import math
 import platform
 import subprocess
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -23,12 +24,13 @@ import numpy as np
 
 from pipeline import paths
 from pipeline.config import Case, Config, resolved
-from pipeline.fits import LOADS_COLUMNS, fit_diameter, fits_document, loads_rows, read_loads_csv
+from pipeline.fits import LOADS_COLUMNS, fit_diameter, fits_document, loads_rows, read_loads_table
 from pipeline.io import read_columns, write_csv, write_json, write_text
 from pipeline.reduce import (
-    PointLoads,
+    StageLoads,
     bin_widths,
     cantilever_tip_deflection,
+    check_cells,
     reduce_depth,
     reduce_sweep,
 )
@@ -143,28 +145,67 @@ def write_targets(cfg: Config, config_path: Path, out: Path) -> list[str]:
 # ------------------------------------------------------------- point loads ---
 
 
-def read_force_file(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """``(s m, q N/m, ds m or None)`` from a per-depth force CSV (``s_mm, q_N_per_m[, ds_mm]``)."""
+def read_force_file(
+    path: Path, depth: float | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """``(s m, q N/m, ds m or None)`` from a per-depth force CSV (``s_mm, q_N_per_m[, ds_mm]``).
+
+    With ``depth`` (m), the cells must tile [0, depth] (:func:`pipeline.reduce.check_cells`),
+    so a table cut short or with a repeated row is an error, not a smaller load.
+    """
     cols = read_columns(path, ("s_mm", "q_N_per_m"), ("ds_mm",))
+    s = cols["s_mm"] * 1e-3
     ds = cols["ds_mm"] * 1e-3 if "ds_mm" in cols else None
-    return cols["s_mm"] * 1e-3, cols["q_N_per_m"], ds
+    if depth is not None:
+        try:
+            if ds is not None:
+                check_cells(s, ds, depth)
+            else:
+                bin_widths(s, depth)
+                if depth - s[-1] > 2 * np.max(np.diff(s), initial=0.0):
+                    raise ValueError(f"s_mm: samples end at {s[-1] * 1e3:g} mm, short of the tip")
+        except ValueError as exc:
+            raise ValueError(f"{path}: {exc}") from None
+    return s, cols["q_N_per_m"], ds
+
+
+def file_hashes(folder: Path, depths: Sequence[float]) -> dict[str, str]:
+    """SHA-256 of each depth's force table in ``folder``, by file name (for manifest.json)."""
+    return {
+        f"{paths.depth_tag(d)}.csv": _sha256(Path(folder) / f"{paths.depth_tag(d)}.csv")
+        for d in depths
+    }
 
 
 def _depth_files(cfg: Config, forces_dir: Path) -> list[tuple[float, Path]]:
+    """The sweep's force tables; if the sweep's manifest records their hashes, each file
+    must still match (a table damaged after the sweep is an error naming it)."""
+    manifest = forces_dir / "manifest.json"
+    recorded = {}
+    if manifest.exists():
+        try:
+            recorded = json.loads(manifest.read_text()).get("files", {})
+        except json.JSONDecodeError:
+            raise ValueError(f"{manifest}: not valid JSON (rerun the sweep)") from None
     out = []
     for depth in cfg.sweep.depths:
         f = forces_dir / f"{paths.depth_tag(depth)}.csv"
         if not f.exists():
             raise ValueError(f"{f}: missing force table for depth {depth * 1e3:g} mm")
+        if f.name in recorded and recorded[f.name] != _sha256(f):
+            raise ValueError(
+                f"{f}: changed since the sweep wrote it ({manifest.name} records another "
+                "SHA-256): delete the folder and rerun make"
+            )
         out.append((depth, f))
     return out
 
 
-def run_loads(cfg: Config, forces_dir: Path, out: Path) -> tuple[list[PointLoads], float | None]:
+def run_loads(cfg: Config, forces_dir: Path, out: Path) -> tuple[list[StageLoads], float | None]:
     """Reduce one diameter's sweep to point loads and write ``results/loads/d*.csv``."""
     samples = []
     for depth, f in _depth_files(cfg, forces_dir):
-        s, q, ds = read_force_file(f)
+        s, q, ds = read_force_file(f, depth)
         samples.append((depth, s, q, ds))
     loads, switch = reduce_sweep(samples, cfg.loads.stage_moment_tol, cfg.loads.end_zone)
     write_csv(out, LOADS_COLUMNS, loads_rows(loads))
@@ -172,11 +213,19 @@ def run_loads(cfg: Config, forces_dir: Path, out: Path) -> tuple[list[PointLoads
 
 
 def run_fits(cfg: Config, loads_files: Sequence[Path], out: Path) -> dict[str, Any]:
-    """Fit every diameter's point loads in depth and write ``fits.json``."""
+    """Fit every diameter's point loads in depth and write ``fits.json``.
+
+    Every warning of the fits (:func:`pipeline.fits.fit_diameter`) is printed to stderr
+    as well as recorded in the file.
+    """
     entries = []
     for f in loads_files:
         case = case_by_tag(cfg, Path(f).stem)
-        entries.append(fit_diameter(read_loads_csv(f), round(case.diameter * 1e3, 6), cfg.loads))
+        table = read_loads_table(f, cfg.sweep.depths)
+        entry = fit_diameter(table, round(case.diameter * 1e3, 9), cfg.loads)
+        for w in entry["warnings"]:
+            print(f"warning: {Path(f).stem}: {w}", file=sys.stderr)
+        entries.append(entry)
     doc = fits_document(entries)
     write_json(out, doc)
     return doc

@@ -17,7 +17,6 @@ def test_paper_config_loads_in_si():
     assert [c.diameter for c in cfg.cases] == pytest.approx([0.38e-3, 0.51e-3, 0.64e-3])
     assert cfg.cases[0].insertion_force == pytest.approx(10e-3)
     assert cfg.sweep.depths[-1] == pytest.approx(0.150)
-    assert cfg.cases[1].bevel_angle == pytest.approx(32.73 * 3.141592653589793 / 180)
 
 
 def test_resolved_config_round_trips(tmp_path):
@@ -47,9 +46,13 @@ BAD = {
         replace_once(PAPER, "diameter_mm = 0.38", "diameter_mm = -0.38"),
         "cases[0].diameter_mm",
     ),
-    "bevel_out_of_range": (
-        replace_once(PAPER, "bevel_angle_deg = 29.25", "bevel_angle_deg = 95"),
-        "cases[0].bevel_angle_deg",
+    "removed_bevel_angle": (
+        replace_once(PAPER, "diameter_mm = 0.38", "diameter_mm = 0.38\nbevel_angle_deg = 29.25"),
+        "cases[0].bevel_angle_deg: key no longer used",
+    ),
+    "diameter_tags_collide": (
+        replace_once(PAPER, "diameter_mm = 0.51", "diameter_mm = 0.3800001"),
+        "cases.diameter_mm",
     ),
     "zero_force": (
         replace_once(PAPER, "insertion_force_mN = 10.0", "insertion_force_mN = 0"),

@@ -15,10 +15,10 @@ from pipeline.fits import (
     fits_document,
     loads_rows,
     read_fits,
-    read_loads_csv,
+    read_loads_table,
 )
 from pipeline.io import write_csv, write_json
-from pipeline.reduce import PointLoads
+from pipeline.reduce import StageLoads
 
 
 def test_fit_recovers_cubic():
@@ -46,10 +46,10 @@ def synthetic_loads():
     out = []
     for d in range(10, 151, 10):
         if d < 90:
-            out.append(PointLoads(depth=d * 1e-3, stage=1, moment=0.0, F=f(d) * 1e-3))
+            out.append(StageLoads(depth=d * 1e-3, stage=1, moment=0.0, F=f(d) * 1e-3))
         else:
             out.append(
-                PointLoads(
+                StageLoads(
                     depth=d * 1e-3,
                     stage=2,
                     moment=0.0,
@@ -65,7 +65,7 @@ def test_fits_round_trip(tmp_path):
     loads, (f, f1, f2, x1) = synthetic_loads()
     csv_path = tmp_path / "d0.38.csv"
     write_csv(csv_path, LOADS_COLUMNS, loads_rows(loads))
-    rows = read_loads_csv(csv_path)
+    rows = read_loads_table(csv_path, [pl.depth for pl in loads])
     entry = fit_diameter(rows, 0.38, LoadFitOptions())
     assert entry["switch_depth_mm"] == 90.0
     assert entry["depth_range_mm"] == [0.0, 150.0]
