@@ -1,6 +1,6 @@
 """Thin glue between the pipeline and :mod:`fem`: meshes, the depth sweep and the §3.3 air check.
 
-Load files (one per depth, ``L{depth_mm:03d}.csv``) have the columns
+Load files (one per depth, named by ``pipeline.paths.depth_tag``: ``L090.csv``) have the columns
 
 * ``s_mm`` — bin centre, arc length from the base; ``ds_mm`` — bin width. The bins are
   uniform (``fem.bin_width``) and tile [0, L], except that the last one is split to end
@@ -103,17 +103,22 @@ def sweep(cfg, case, mesh_path: Path, forces_dir: Path, fields_dir: Path) -> lis
     """
     needle = needle_arc(cfg, case)
     _validate(cfg, cfg.magnets, needle)
-    study = NeedleStudy(mesh_path, tuple(cfg.magnets), needle, cfg.fem)
     out = []
-    bar = _progress(len(needle.cuts), f"FE d={case.diameter * 1e3:.2f} mm")
+    bar = _progress(len(needle.cuts), f"FE {paths.diameter_tag(case.diameter)}")
     try:
+        # Setup (mesh loading, source field, assembly) and VTU export take as long as
+        # several depths: say so on the bar instead of leaving it frozen.
+        bar.set_postfix_str("setup: loading the mesh, source field, assembly", refresh=True)
+        study = NeedleStudy(mesh_path, tuple(cfg.magnets), needle, cfg.fem)
         for k, depth in enumerate(needle.cuts):
             t0 = time.perf_counter()
+            tag = paths.depth_tag(depth)
+            bar.set_postfix_str(f"solving {tag}", refresh=True)
             sol = study.solve_cut(k)
             res = study.loads(k, sol)
-            tag = paths.depth_tag(depth)
             write_csv(Path(forces_dir) / f"{tag}.csv", COLUMNS, res.rows())
             if _is_vtu_depth(cfg, depth):
+                bar.set_postfix_str(f"writing fields {tag}.vtu", refresh=True)
                 with atomic_path(Path(fields_dir) / f"{tag}.vtu") as tmp:
                     study.field_mesh(sol, cfg.fem.vtu_radius).write(str(tmp), compression="lzma")
             info = dict(res.info, seconds=time.perf_counter() - t0)

@@ -1,9 +1,17 @@
-"""Atomic writes: a result file is either complete or absent, never half-written."""
+"""Atomic writes: a result file is either complete or absent, never half-written.
+
+A write goes to a temporary file beside its target (``.<stem>.<random>.tmp<suffix>``),
+which is renamed onto the target on success. Temporary files of the same target left by
+a killed run (SIGKILL gives no chance to clean up) are removed by the next write of that
+target. Written files get the mode any other tool's output would (0666 less the umask),
+not the temporary file's private 0600.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import csv
+import glob
 import io
 import json
 import os
@@ -14,27 +22,72 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["atomic_path", "read_columns", "write_bytes", "write_csv", "write_json", "write_text"]
+__all__ = [
+    "atomic_path",
+    "atomic_paths",
+    "read_columns",
+    "write_bytes",
+    "write_csv",
+    "write_json",
+    "write_text",
+]
+
+
+def _file_mode() -> int:
+    """0666 less the process umask (read without changing it where the OS allows)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+def _temp_glob(path: Path) -> str:
+    return f".{glob.escape(path.stem)}.*.tmp{glob.escape(path.suffix)}"
+
+
+def remove_stale_temps(path: str | Path) -> list[Path]:
+    """Delete temporary files of target ``path`` left by an interrupted write; returns them."""
+    path = Path(path)
+    stale = [p for p in path.parent.glob(_temp_glob(path)) if p.is_file()]
+    for p in stale:
+        p.unlink(missing_ok=True)
+    return stale
+
+
+@contextlib.contextmanager
+def atomic_paths(*paths: str | Path) -> Iterator[list[Path]]:
+    """Temporary paths beside each of ``paths``, renamed onto them only when all succeed.
+
+    Use for writers that want a file name (matplotlib, meshio, gmsh), and for files that
+    belong together (a figure's PNG and PDF): on failure none of them is replaced.
+    """
+    targets = [Path(p) for p in paths]
+    tmps: list[Path] = []
+    try:
+        for path in targets:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            remove_stale_temps(path)
+            fd, tmp = tempfile.mkstemp(
+                prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent
+            )
+            os.close(fd)
+            tmps.append(Path(tmp))
+        yield tmps
+        mode = _file_mode()
+        for tmp in tmps:
+            if tmp.exists():
+                os.chmod(tmp, mode)
+        for tmp, path in zip(tmps, targets, strict=True):
+            os.replace(tmp, path)
+    finally:
+        for tmp in tmps:
+            tmp.unlink(missing_ok=True)
 
 
 @contextlib.contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; rename it onto ``path`` only on success.
-
-    Use for writers that want a file name (matplotlib, meshio, gmsh).
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(
-        prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent
-    )
-    os.close(fd)
-    tmp_path = Path(tmp)
-    try:
-        yield tmp_path
-        os.replace(tmp_path, path)
-    finally:
-        tmp_path.unlink(missing_ok=True)
+    """Yield a temporary path beside ``path``; rename it onto ``path`` only on success."""
+    with atomic_paths(path) as (tmp,):
+        yield tmp
 
 
 def write_bytes(path: str | Path, data: bytes) -> None:

@@ -9,7 +9,7 @@ import matplotlib
 matplotlib.use("Agg")  # no screen on the build machines
 import matplotlib.pyplot as plt  # noqa: E402
 
-from pipeline.io import atomic_path  # noqa: E402
+from pipeline.io import atomic_paths  # noqa: E402
 
 #: Widths in inches: a journal single column and a full page width.
 SINGLE, DOUBLE = 3.5, 7.2
@@ -44,12 +44,17 @@ def subplots(nrows: int = 1, ncols: int = 1, width: float = SINGLE, aspect: floa
 
 
 def save(fig, path: str | Path, pdf: bool = True) -> None:
-    """Write ``path`` (PNG) and, if ``pdf``, the same figure as PDF beside it, atomically."""
+    """Write ``path`` (PNG) and, if ``pdf``, the same figure as PDF beside it, atomically.
+
+    Both files are replaced together or not at all (a full disk leaves the old pair).
+    """
     path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", metadata={"Software": None})
-    if pdf:
-        no_dates = {"CreationDate": None, "Producer": None, "Creator": None}
-        with atomic_path(path.with_suffix(".pdf")) as tmp:
-            fig.savefig(tmp, format="pdf", metadata=no_dates)
-    plt.close(fig)
+    targets = [path, path.with_suffix(".pdf")] if pdf else [path]
+    try:
+        with atomic_paths(*targets) as tmps:
+            fig.savefig(tmps[0], format="png", metadata={"Software": None})
+            if pdf:
+                no_dates = {"CreationDate": None, "Producer": None, "Creator": None}
+                fig.savefig(tmps[1], format="pdf", metadata=no_dates)
+    finally:
+        plt.close(fig)
