@@ -85,13 +85,46 @@ distclean: clean
 STUDY_GOALS := $(filter-out test lint smoke bench bench-fem bench-needle tissue clean distclean venv help,$(or $(MAKECMDGOALS),reproduce))
 
 ifneq ($(STUDY_GOALS),)
-TARGETS_MK := build/$(STEM)/targets.mk
-$(TARGETS_MK): $(CONFIG) $(INSTALLED) pipeline/config.py pipeline/stages.py
+# A bad CONFIG path is one line, before anything runs (make cannot use paths with spaces).
+ifneq ($(words $(CONFIG)),1)
+$(error CONFIG="$(CONFIG)": the path must not contain spaces)
+endif
+ifeq ($(wildcard $(CONFIG)),)
+$(error CONFIG=$(CONFIG): config file not found)
+endif
+ifneq ($(shell test -f '$(CONFIG)' && echo file),file)
+$(error CONFIG=$(CONFIG): not a regular file (give a .toml file))
+endif
+# build/ and results/ are both keyed by the config's name (read without the package).
+NAME := $(shell $(PY) -c 'import sys, tomllib; print(tomllib.load(open(sys.argv[1], "rb")).get("name", ""))' '$(CONFIG)' 2>/dev/null)
+TARGETS_MK := build/$(or $(NAME),$(STEM))/targets.mk
+
+# Every module a step imports: the CLI and config load the packages whose dataclasses
+# define the config's sections (fem, needle, tissue), so each rule runs all of them.
+CORE_CODE := $(wildcard pipeline/__init__.py fem/*.py needle/*.py tissue/*.py) \
+             pipeline/__main__.py pipeline/config.py pipeline/paths.py pipeline/io.py \
+             pipeline/stages.py pipeline/fits.py pipeline/reduce.py
+FEM_CODE := $(CORE_CODE) $(wildcard fem/data/*) pipeline/fem_stage.py
+MODEL_CODE := $(CORE_CODE) pipeline/model_stage.py pipeline/plotting.py
+FIGURE_CODE := $(CORE_CODE) pipeline/figures.py pipeline/plotting.py
+
+# make -n must write nothing, but make remakes an included makefile even then: a dry
+# run uses the targets.mk and stamps of the last real run as they are.
+DRY_RUN := $(findstring n,$(firstword -$(MAKEFLAGS)))
+ifeq ($(DRY_RUN),)
+$(TARGETS_MK): $(CONFIG) $(INSTALLED) $(FEM_CODE)
 	$(RUN) targets --config $(CONFIG) --out $@
 include $(TARGETS_MK)
+else ifneq ($(wildcard $(TARGETS_MK)),)
+include $(TARGETS_MK)
+ifneq ($(shell test '$(CONFIG)' -nt '$(TARGETS_MK)' && echo newer),)
+$(info make -n: $(CONFIG) changed since $(TARGETS_MK) was written; the plan below does not show what that changes)
+endif
+else
+$(info make -n: no $(TARGETS_MK) yet: a real run would write it first, then build everything)
+endif
 
-FEM_CODE := $(wildcard fem/*.py fem/data/*) pipeline/fem_stage.py
-MODEL_CODE := $(wildcard needle/*.py) pipeline/model_stage.py pipeline/plotting.py
+ifneq ($(OUT),)
 LOADS := $(CASES:%=$(OUT)/loads/%.csv)
 FITS := $(OUT)/loads/fits.json
 MODEL_OUT := $(OUT)/table1.csv $(OUT)/fig9_shapes.csv $(OUT)/figures/fig5.png $(OUT)/figures/fig9.png \
@@ -102,28 +135,30 @@ AIR := $(if $(HAS_AIR),$(OUT)/air_check.json)
 
 reproduce all: $(OUT)/provenance.json
 
-$(MESHDIR)/%.msh: $(STAMPS)/fem-%.json $(FEM_CODE) | $(INSTALLED)
+# The mesh depends on the [fem] keys that shape it (mesh-*.json), not on solver settings.
+$(MESHDIR)/%.msh: $(STAMPS)/mesh-%.json $(FEM_CODE) | $(INSTALLED)
 	$(RUN) mesh --config $(CONFIG) --case $* --out $@
 
 # The sweep writes one table per depth (each atomically) and manifest.json last.
 $(OUT)/forces/%/manifest.json: $(MESHDIR)/%.msh $(STAMPS)/fem-%.json $(FEM_CODE)
 	$(RUN) sweep --config $(CONFIG) --case $* --mesh $< --out $(@D)
 
-$(OUT)/loads/%.csv: $(OUT)/forces/%/manifest.json $(STAMPS)/loads.json pipeline/reduce.py
+$(OUT)/loads/%.csv: $(OUT)/forces/%/manifest.json $(STAMPS)/loads.json $(CORE_CODE)
 	$(RUN) loads --config $(CONFIG) --forces $(<D) --out $@
 
-$(FITS): $(LOADS) $(STAMPS)/loads.json pipeline/fits.py
+$(FITS): $(LOADS) $(STAMPS)/loads.json $(CORE_CODE)
 	$(RUN) fits --config $(CONFIG) --out $@ $(LOADS)
 
 $(MODEL_OUT) &: $(FITS) $(STAMPS)/model.json $(MODEL_CODE)
 	$(RUN) model --config $(CONFIG) --fits $(FITS) --out $(OUT)
 
-$(LOAD_FIGS) &: $(FITS) pipeline/figures.py pipeline/plotting.py
+$(LOAD_FIGS) &: $(FITS) $(LOADS) $(CASES:%=$(OUT)/forces/%/manifest.json) $(FIGURE_CODE)
 	$(RUN) figures --config $(CONFIG) --forces $(OUT)/forces --loads $(OUT)/loads --out $(OUT)
 
-$(OUT)/air_check.json: $(STAMPS)/air.json $(FEM_CODE) pipeline/reduce.py pipeline/stages.py
+$(OUT)/air_check.json: $(STAMPS)/air.json $(FEM_CODE)
 	$(RUN) air-check --config $(CONFIG) --out $@
 
 $(OUT)/provenance.json: $(FITS) $(MODEL_OUT) $(LOAD_FIGS) $(AIR)
 	$(RUN) provenance --config $(CONFIG) --out $@ $^
+endif
 endif

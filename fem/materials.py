@@ -28,7 +28,8 @@ def load_bh_csv(path: str | Path, key: str = "bh_curve") -> tuple[np.ndarray, np
     """Read and validate a B-H table; returns ``(H A/m, B T)``, each shape (n,).
 
     Raises a one-line ``ValueError`` naming ``key`` for a missing file, bad columns, a
-    curve not starting at the origin, or a curve that is not strictly increasing.
+    curve not starting at the origin, a curve that is not strictly increasing, or one with
+    B < μ0·H anywhere (negative magnetisation: a needle the magnet would repel).
     """
     path = Path(path)
     if not path.is_file():
@@ -53,6 +54,14 @@ def load_bh_csv(path: str | Path, key: str = "bh_curve") -> tuple[np.ndarray, np
         raise ValueError(f"{key} = {str(path)!r}: B-H curve must start at the origin (H=0, B=0)")
     if np.any(np.diff(h) <= 0) or np.any(np.diff(b) <= 0):
         raise ValueError(f"{key} = {str(path)!r}: B-H curve must increase strictly in H and in B")
+    # B < mu0 H means M < 0: a diamagnetic "steel" the magnet would push away.
+    below = np.flatnonzero(b < mu_0 * h * (1 - 1e-9))
+    if below.size:
+        i = int(below[0])
+        raise ValueError(
+            f"{key} = {str(path)!r}: B = {b[i]:g} T < mu0 H = {mu_0 * h[i]:g} T at "
+            f"H = {h[i]:g} A/m (row {i}): a magnetisable needle needs B >= mu0 H everywhere"
+        )
     return h, b
 
 

@@ -44,9 +44,8 @@ __all__ = ["air_check_load", "build_mesh", "needle_arc", "sweep"]
 
 def read_centre_line(path: str | Path) -> np.ndarray:
     """Vertices (k, 3) m of a centre-line CSV with columns ``x_mm, y_mm`` (base first)."""
-    p = Path(path)
     cols = read_columns(
-        p if p.is_absolute() else paths.ROOT / p,
+        paths.user_file(path),
         ("x_mm", "y_mm"),
         what=f"centre_line_csv = {str(path)!r}",
     )
@@ -67,10 +66,52 @@ def needle_arc(cfg, case) -> NeedleArc | NeedlePolyline:
     return NeedleArc(case.diameter, radius, bend, tuple(cfg.sweep.depths))
 
 
-def _validate(cfg, magnets, needle: NeedleArc | NeedlePolyline) -> None:
+def _validate(cfg, magnets, needle: NeedleArc | NeedlePolyline, where: str = "") -> None:
     """Every bad input is a one-line ValueError before anything is written."""
-    check_layout(tuple(magnets), needle)
+    try:
+        check_layout(tuple(magnets), needle)
+    except ValueError as exc:
+        raise ValueError(f"{where}{exc}") from None
     needle_material(cfg.fem.bh_curve, cfg.fem.linear_mur)
+
+
+def validate(cfg) -> None:
+    """Check everything the FE stage would reject later (centre-line and B-H CSVs, magnets
+    overlapping each other or a needle, the air-check layout), as one-line ValueErrors.
+
+    ``python -m pipeline check`` and ``targets`` call this before writing anything.
+    """
+    for i, case in enumerate(cfg.cases):
+        where = f"cases[{i}] ({paths.diameter_tag(case.diameter)}): "
+        if case.centre_line_csv is not None:
+            where = f"cases[{i}].centre_line_csv = {case.centre_line_csv!r}: "
+        try:
+            needle = needle_arc(cfg, case)
+        except ValueError as exc:
+            msg = str(exc)
+            prefix = f"cases[{i}]." if msg.startswith("centre_line_csv") else where
+            raise ValueError(prefix + msg) from None
+        _validate(cfg, cfg.magnets, needle, where)
+    if cfg.air_check is not None:
+        ac = near_face_air_check(cfg).air_check
+        magnets = place_magnets(tuple(cfg.magnets), ac.magnet_offset)
+        radius = arc_radius(ac.length, ac.deflection, "air_check.deflection_mm")
+        _validate(cfg, magnets, NeedleArc(ac.diameter, radius, 1, (ac.length,)), "air_check: ")
+
+
+def near_face_air_check(cfg):
+    """``cfg`` with ``air_check.magnet_offset`` measured to the magnets' near face (the FE
+    stage places magnets by their near face; ``offset_to = "centre"`` is converted)."""
+    import dataclasses
+
+    from fem import magnets_bounding_box
+
+    ac = cfg.air_check
+    if ac is None or ac.offset_to != "centre":
+        return cfg
+    lo, hi = magnets_bounding_box(cfg.magnets)
+    near_face = ac.magnet_offset - 0.5 * (hi[1] - lo[1])
+    return dataclasses.replace(cfg, air_check=dataclasses.replace(ac, magnet_offset=near_face))
 
 
 def build_mesh(cfg, case, out_path: Path) -> dict:

@@ -43,6 +43,12 @@ def build_dir(config_name: str) -> Path:
     return BUILD / config_name
 
 
+def user_file(path: str | Path) -> Path:
+    """A file named in a config: relative paths are from the repository root."""
+    p = Path(path)
+    return p if p.is_absolute() else ROOT / p
+
+
 def _mm(value_m: float, min_decimals: int) -> str:
     """``value_m`` in mm with at least ``min_decimals`` decimals and as many more as it needs
     (up to 1e-6 mm), with no trailing zeros beyond ``min_decimals``."""

@@ -7,7 +7,6 @@ the Makefile sees the whole graph. The FE and needle-model steps live in
 
 from __future__ import annotations
 
-import dataclasses
 import datetime as _dt
 import hashlib
 import importlib.metadata
@@ -70,27 +69,63 @@ def config_hash(cfg: Config) -> str:
     return hashlib.sha256(_canonical(resolved(cfg)).encode()).hexdigest()
 
 
+#: ``[fem]`` keys that shape the mesh. Everything else in ``[fem]`` (solver tolerances,
+#: load bins, VTU output) changes the sweep but not the mesh.
+MESH_KEYS = (
+    "air_margin_mm",
+    "needle_cells_across",
+    "size_growth",
+    "size_magnet_mm",
+    "size_far_mm",
+    "mesh_seed",
+    "mesh_threads",
+)
+
+
+def user_files(cfg: Config) -> dict[str, Path]:
+    """Input files the config names (centre lines, a B-H curve), by config key, as paths."""
+    from fem.materials import NAMED_CURVES
+
+    out = {}
+    for i, case in enumerate(cfg.cases):
+        if case.centre_line_csv is not None:
+            out[f"cases[{i}].centre_line_csv"] = paths.user_file(case.centre_line_csv)
+    if cfg.fem.linear_mur is None and cfg.fem.bh_curve not in NAMED_CURVES:
+        out["fem.bh_curve"] = paths.user_file(cfg.fem.bh_curve)
+    return out
+
+
+def _file_sha(path: Path | None) -> str | None:
+    return _sha256(path) if path is not None and path.is_file() else None
+
+
 def _stage_inputs(cfg: Config) -> dict[str, Any]:
-    """What each stage's outputs depend on, by stamp name."""
+    """What each stage's outputs depend on, by stamp name (user files by their hash)."""
     r = resolved(cfg)
-    fem_common = {"magnets": r["magnets"], "fem": r["fem"], "sweep": r["sweep"]}
+    files = user_files(cfg)
+    bh = {"bh_curve_sha256": _file_sha(files.get("fem.bh_curve"))}
+    mesh_fem = {k: v for k, v in r["fem"].items() if k in MESH_KEYS}
     stamps = {}
-    for case, raw in zip(cfg.cases, r["cases"], strict=True):
+    for i, (case, raw) in enumerate(zip(cfg.cases, r["cases"], strict=True)):
         geom = {k: raw[k] for k in ("diameter_mm", "arc_tip_deflection_mm")}
         if case.centre_line_csv is not None:
-            line = Path(case.centre_line_csv)
-            line = line if line.is_absolute() else paths.ROOT / line
-            geom["centre_line_sha256"] = _sha256(line) if line.exists() else None
-        stamps[f"fem-{paths.diameter_tag(case.diameter)}"] = {**fem_common, "case": geom}
+            geom["centre_line_sha256"] = _file_sha(files[f"cases[{i}].centre_line_csv"])
+        tag = paths.diameter_tag(case.diameter)
+        common = {"magnets": r["magnets"], "sweep": r["sweep"], "case": geom}
+        stamps[f"mesh-{tag}"] = {**common, "fem": mesh_fem}
+        stamps[f"fem-{tag}"] = {**common, "fem": r["fem"], **bh}
     stamps["loads"] = {"loads": r["loads"]}
     model_cases = [{k: v for k, v in c.items() if k != "arc_tip_deflection_mm"} for c in r["cases"]]
     stamps["model"] = {"cases": model_cases, **{k: r.get(k) for k in ("tissue", "model", "fig10")}}
+    # The air check reads E from [model] and the reduction settings from [loads], no more.
+    reduction = ("stage_moment_tol", "end_zone_mm")
     stamps["air"] = {
         "magnets": r["magnets"],
         "fem": r["fem"],
+        **bh,
         "air_check": r.get("air_check"),
-        "model": r["model"],
-        "loads": r["loads"],
+        "youngs_modulus_GPa": r["model"]["youngs_modulus_GPa"],
+        "loads": {k: v for k, v in r["loads"].items() if k in reduction},
     }
     return stamps
 
@@ -110,12 +145,58 @@ def _repo_relative(path: Path) -> Path:
         return path
 
 
-def write_targets(cfg: Config, config_path: Path, out: Path) -> list[str]:
-    """Write the stage stamps (only those whose inputs changed) and ``targets.mk``.
+ORIGIN = "origin.json"
+
+
+def claim_results(cfg: Config, config_path: Path, results: Path) -> bool:
+    """Record which config file owns ``results`` (its path and resolved-config hash), or
+    refuse if another config file of the same name already does: two studies must not
+    overwrite each other's results. Returns True if the record was (re)written."""
+    rel = str(_repo_relative(Path(config_path)))
+    origin = results / ORIGIN
+    if origin.is_file():
+        try:
+            owner = json.loads(origin.read_text()).get("config")
+        except (json.JSONDecodeError, AttributeError):
+            owner = None
+        if owner is not None and owner != rel:
+            raise ValueError(
+                f"name = {cfg.name!r}: {_repo_relative(results)} holds the results of {owner}, "
+                f"not {rel}; give this config its own name (e.g. name = "
+                f'"{Path(config_path).stem}"), or delete {_repo_relative(results)} and '
+                f"build/{cfg.name} to let it take them over"
+            )
+    doc = {"config": rel, "config_sha256": config_hash(cfg), "name": cfg.name}
+    return _write_if_changed(origin, json.dumps(doc, indent=1, sort_keys=True) + "\n")
+
+
+def _make_words(values) -> str:
+    out = []
+    for v in values:
+        v = str(v)
+        if any(c.isspace() for c in v) or any(c in v for c in "#$%:;=*?[]"):
+            raise ValueError(f"{v!r}: make cannot use a path with spaces or #$%:;=*?[]")
+        out.append(v)
+    return " ".join(out)
+
+
+def write_targets(
+    cfg: Config, config_path: Path, out: Path, results: Path | None = None
+) -> list[str]:
+    """Validate everything later stages would reject, then write the stage stamps (only
+    those whose inputs changed), ``targets.mk`` and the results folder's owner record.
 
     A stamp's modification time is the last time its stage's inputs changed, so
-    make rebuilds exactly what a config edit affects. Returns the stamps rewritten.
+    make rebuilds exactly what a config edit (or an edit of a file it names) affects.
+    ``results`` defaults to the config's results folder. Returns the stamps rewritten.
     """
+    from pipeline import fem_stage
+
+    fem_stage.validate(cfg)
+    results = paths.results_dir(cfg.name) if results is None else Path(results)
+    _make_words([config_path])
+    files = [_repo_relative(f) for f in user_files(cfg).values()]
+    claim_results(cfg, config_path, results)
     stamp_dir = out.parent
     changed = [
         name
@@ -124,18 +205,19 @@ def write_targets(cfg: Config, config_path: Path, out: Path) -> list[str]:
             stamp_dir / f"{name}.json", json.dumps(inputs, indent=1, sort_keys=True)
         )
     ]
-    res = _repo_relative(paths.results_dir(cfg.name))
-    mesh = _repo_relative(paths.meshes_dir(cfg.name))
     lines = [
         f"# Generated from {config_path} by `python -m pipeline targets`; do not edit.",
         f"NAME := {cfg.name}",
-        f"OUT := {res}",
-        f"MESHDIR := {mesh}",
+        f"OUT := {_repo_relative(results)}",
+        f"MESHDIR := {_repo_relative(paths.meshes_dir(cfg.name))}",
         f"STAMPS := {_repo_relative(stamp_dir)}",
         "CASES := " + " ".join(paths.diameter_tag(c.diameter) for c in cfg.cases),
         f"HAS_AIR := {'1' if cfg.air_check is not None else ''}",
         f"HAS_FIG10 := {'1' if cfg.fig10 is not None else ''}",
         f"HAS_CALIBRATION := {'1' if all(c.passive_exp is not None for c in cfg.cases) else ''}",
+        "# Files the config names: editing one rewrites the stamps that hash it.",
+        f"USER_FILES := {_make_words(files)}",
+        f"{_make_words([_repo_relative(out)])}: $(USER_FILES)",
         "",
     ]
     _write_if_changed(out, "\n".join(lines))
@@ -249,13 +331,7 @@ def run_air_check(cfg: Config, out: Path, q_csv: Path) -> dict[str, Any]:
     ac = cfg.air_check
     if ac is None:
         raise ValueError("air_check: the config has no [air_check] section")
-    if ac.offset_to == "centre":
-        # The FE stage places the magnets by their near face: convert the centre offset.
-        from fem import magnets_bounding_box
-
-        lo, hi = magnets_bounding_box(cfg.magnets)
-        near_face = ac.magnet_offset - 0.5 * (hi[1] - lo[1])
-        cfg = dataclasses.replace(cfg, air_check=dataclasses.replace(ac, magnet_offset=near_face))
+    cfg = fem_stage.near_face_air_check(cfg)
     info = fem_stage.air_check_load(cfg, q_csv)
     s, q, ds = read_force_file(q_csv)
     EI = cfg.model.youngs_modulus * second_moment(ac.diameter)

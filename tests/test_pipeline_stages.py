@@ -1,6 +1,10 @@
-"""Stage stamps: a config edit touches exactly the stamps of the stages it affects."""
+"""Stage stamps: a config edit (or an edit of a file it names) touches exactly the stamps
+of the stages it affects, and one study never takes over another's results folder."""
 
 import os
+import shutil
+
+import pytest
 
 from pipeline import paths
 from pipeline.config import build_config, load_toml
@@ -11,23 +15,75 @@ def stamp_times(folder):
     return {p.name: p.stat().st_mtime_ns for p in folder.glob("*.json")}
 
 
-def test_stamps_change_only_where_inputs_change(tmp_path):
-    raw = load_toml(paths.DEFAULT_CONFIG)
+@pytest.fixture
+def targets(tmp_path):
     out = tmp_path / "build" / "targets.mk"
-    changed = write_targets(build_config(raw), paths.DEFAULT_CONFIG, out)
-    assert "fem-d0.38" in changed and "model" in changed
-    mk = out.read_text()
-    assert "CASES := d0.38 d0.51 d0.64" in mk
-    # Age every stamp so a rewrite is visible in its mtime.
-    for p in out.parent.glob("*.json"):
-        os.utime(p, ns=(1, 1))
-    before = stamp_times(out.parent)
+    results = tmp_path / "results"
 
-    assert write_targets(build_config(raw), paths.DEFAULT_CONFIG, out) == []
-    assert stamp_times(out.parent) == before
+    def run(raw, config_path=paths.DEFAULT_CONFIG):
+        changed = write_targets(build_config(raw), config_path, out, results)
+        for p in out.parent.glob("*.json"):  # age every stamp: a rewrite shows in its mtime
+            os.utime(p, ns=(1, 1))
+        return changed
+
+    run.out = out
+    return run
+
+
+def test_stamps_change_only_where_inputs_change(targets):
+    raw = load_toml(paths.DEFAULT_CONFIG)
+    changed = targets(raw)
+    assert {"mesh-d0.38", "fem-d0.38", "model", "air", "loads"} <= set(changed)
+    assert "CASES := d0.38 d0.51 d0.64" in targets.out.read_text()
+    before = stamp_times(targets.out.parent)
+    assert targets(raw) == []
+    assert stamp_times(targets.out.parent) == before
 
     raw["cases"][1]["insertion_force_mN"] = 16.0  # a needle-model input only
-    assert write_targets(build_config(raw), paths.DEFAULT_CONFIG, out) == ["model"]
-
+    assert targets(raw) == ["model"]
     raw["cases"][1]["arc_tip_deflection_mm"] = 20.0  # the FE geometry of one diameter
-    assert write_targets(build_config(raw), paths.DEFAULT_CONFIG, out) == ["fem-d0.51"]
+    assert targets(raw) == ["mesh-d0.51", "fem-d0.51"]
+    raw["fem"]["vtu_radius_mm"] = 3.0  # FE output only: no remesh
+    assert targets(raw) == ["fem-d0.38", "fem-d0.51", "fem-d0.64", "air"]
+    raw["fem"]["size_far_mm"] = 30.0  # the mesh
+    assert set(targets(raw)) == {f"{k}-d0.{d}" for k in ("mesh", "fem") for d in (38, 51, 64)} | {
+        "air"
+    }
+    raw["model"]["increment_mm"] = 5.0  # the insertion model's step: not the FE air check
+    assert targets(raw) == ["model"]
+    raw["loads"]["force_degree"] = 2  # the fits, not the air check's reduction
+    assert targets(raw) == ["loads"]
+
+
+def test_user_files_are_hashed_into_their_stamps(targets, tmp_path):
+    raw = load_toml(paths.DEFAULT_CONFIG)
+    bh = tmp_path / "my_bh.csv"
+    shutil.copy(paths.ROOT / "fem" / "data" / "bh_music_wire.csv", bh)
+    line = tmp_path / "line.csv"
+    line.write_text("x_mm,y_mm\n0,0\n75,-5\n150,-20\n")
+    raw["fem"]["bh_curve"] = str(bh)
+    raw["cases"][0]["centre_line_csv"] = str(line)
+    targets(raw)
+    mk = targets.out.read_text()
+    assert f"USER_FILES := {line} {bh}" in mk
+    assert f"{targets.out}: $(USER_FILES)" in mk
+
+    bh.write_text(bh.read_text() + "\n")  # same curve, other bytes: still an edit
+    assert targets(raw) == ["fem-d0.38", "fem-d0.51", "fem-d0.64", "air"]
+    line.write_text("x_mm,y_mm\n0,0\n75,-6\n150,-21\n")
+    assert targets(raw) == ["mesh-d0.38", "fem-d0.38"]
+
+
+def test_a_second_config_of_the_same_name_is_refused(targets, tmp_path):
+    raw = load_toml(paths.DEFAULT_CONFIG)
+    targets(raw)
+    copy = tmp_path / "mine.toml"
+    shutil.copy(paths.DEFAULT_CONFIG, copy)  # a copied paper.toml, name unchanged
+    before = stamp_times(targets.out.parent)
+    with pytest.raises(ValueError) as err:
+        targets(raw, copy)
+    msg = str(err.value)
+    assert msg.startswith("name = 'paper':") and 'name = "mine"' in msg and "\n" not in msg
+    assert stamp_times(targets.out.parent) == before  # refused before any stamp
+    raw["cases"][0]["insertion_force_mN"] = 11.0  # editing the owner's own config is fine
+    assert targets(raw) == ["model"]
