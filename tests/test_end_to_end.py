@@ -1,9 +1,14 @@
-"""End to end: `make smoke` on a copy of the repository, then a rerun that must do nothing.
+"""End to end: `make smoke` on a copy of the repository, then what make does after an edit.
 
-The smoke config (configs/smoke.toml) is coarse: one diameter, two depths.
+The smoke config (configs/smoke.toml) is coarse: one diameter, two depths. Its copy here
+names its B-H curve as a user CSV (the shipped curve, copied), so editing that file can
+be tested. After the one real run, each test asks make for its plan (`make -n`) after
+one edit and restores the tree exactly (files and modification times) afterwards, so
+the tests do not depend on their order.
 """
 
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -15,25 +20,15 @@ from pipeline import paths
 
 pytestmark = pytest.mark.slow
 
+CONFIG = "configs/smoke.toml"
+OUT = Path("results") / "smoke"
+
 
 def tracked_files():
     out = subprocess.run(
         ["git", "ls-files", "-z"], cwd=paths.ROOT, capture_output=True, check=True
     ).stdout
     return [Path(p) for p in out.decode().split("\0") if p]
-
-
-@pytest.fixture(scope="module")
-def repo_copy(tmp_path_factory):
-    if shutil.which("git") is None or not (paths.ROOT / ".git").exists():
-        pytest.skip("needs the git checkout to copy the tracked files")
-    dest = tmp_path_factory.mktemp("repo")
-    for rel in tracked_files():
-        src = paths.ROOT / rel
-        if src.is_file():
-            (dest / rel).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(src, dest / rel)
-    return dest
 
 
 def make(repo, *args):
@@ -47,10 +42,77 @@ def make(repo, *args):
     )
 
 
-def test_make_smoke_runs_the_whole_chain(repo_copy):
-    proc = make(repo_copy, "smoke")
+@pytest.fixture(scope="module")
+def repo(tmp_path_factory):
+    if shutil.which("git") is None or not (paths.ROOT / ".git").exists():
+        pytest.skip("needs the git checkout to copy the tracked files")
+    dest = tmp_path_factory.mktemp("repo")
+    for rel in tracked_files():
+        src = paths.ROOT / rel
+        if src.is_file():
+            (dest / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, dest / rel)
+    shutil.copy2(dest / "fem" / "data" / "bh_music_wire.csv", dest / "user_bh.csv")
+    cfg = dest / CONFIG
+    cfg.write_text(cfg.read_text().replace('bh_curve = "music_wire"', 'bh_curve = "user_bh.csv"'))
+    proc = make(dest, "smoke")
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    out = repo_copy / "results" / "smoke"
+    return dest
+
+
+def snapshot(repo):
+    return {
+        p.relative_to(repo): p.stat().st_mtime_ns
+        for p in repo.rglob("*")
+        if p.is_file() and "__pycache__" not in p.parts
+    }
+
+
+class Edit:
+    """Edit files of the copy and restore them (bytes and mtimes) and build/ afterwards."""
+
+    def __init__(self, repo):
+        self.repo = repo
+        self.saved = {}
+
+    def __enter__(self):
+        self.build = self.repo.parent / (self.repo.name + "-build")
+        shutil.rmtree(self.build, ignore_errors=True)
+        shutil.copytree(self.repo / "build", self.build, copy_function=shutil.copy2)
+        return self
+
+    def replace(self, rel, old, new):
+        path = self.repo / rel
+        self.saved.setdefault(rel, (path.read_bytes(), path.stat().st_mtime_ns))
+        text = path.read_text()
+        assert old in text, old
+        path.write_text(text.replace(old, new, 1))
+
+    def touch(self, rel):
+        path = self.repo / rel
+        self.saved.setdefault(rel, (path.read_bytes(), path.stat().st_mtime_ns))
+        path.touch()
+
+    def __exit__(self, *exc):
+        for rel, (data, mtime) in self.saved.items():
+            (self.repo / rel).write_bytes(data)
+            os.utime(self.repo / rel, ns=(mtime, mtime))
+        shutil.rmtree(self.repo / "build")
+        shutil.copytree(self.build, self.repo / "build", copy_function=shutil.copy2)
+        shutil.rmtree(self.build)
+
+
+def plan(repo):
+    """The pipeline steps a real `make smoke` would run now (regenerating stamps first)."""
+    proc = make(repo, f"CONFIG={CONFIG}", "build/smoke/targets.mk")
+    assert proc.returncode == 0, proc.stderr
+    proc = make(repo, "-n", f"CONFIG={CONFIG}", "reproduce")
+    assert proc.returncode == 0, proc.stderr
+    return {m.group(1) for m in re.finditer(r"-m pipeline ([\w-]+)", proc.stdout)}
+
+
+def test_make_smoke_runs_the_whole_chain(repo):
+    out = repo / OUT
     for rel in (
         "loads/d0.38.csv",
         "loads/fits.json",
@@ -60,12 +122,149 @@ def test_make_smoke_runs_the_whole_chain(repo_copy):
         "figures/fig8.png",
         "figures/fig9.png",
         "provenance.json",
+        "origin.json",
     ):
         assert (out / rel).is_file(), rel
-    leftovers = [p for p in out.rglob("*") if ".tmp" in p.name]
+    assert (repo / "meshes" / "smoke" / "d0.38.msh").is_file()
+    leftovers = [p for d in ("results", "meshes", "build") for p in (repo / d).rglob("*.tmp*")]
     assert leftovers == []
 
 
-def test_rerun_does_nothing(repo_copy):
-    proc = make(repo_copy, "-q", "CONFIG=configs/smoke.toml", "reproduce")
+def test_rerun_does_nothing(repo):
+    proc = make(repo, "-q", f"CONFIG={CONFIG}", "reproduce")
     assert proc.returncode == 0, "make -q reports work left after a complete run"
+    assert plan(repo) == set()
+
+
+def test_dry_run_writes_nothing(repo):
+    with Edit(repo) as e:
+        e.replace(CONFIG, "increment_mm = 7.5", "increment_mm = 5.0")
+        before = snapshot(repo)
+        proc = make(repo, "-n", f"CONFIG={CONFIG}", "reproduce")
+        assert proc.returncode == 0, proc.stderr
+        assert "changed since" in proc.stdout
+        assert snapshot(repo) == before
+
+
+@pytest.mark.parametrize(
+    "edit, runs, skips",
+    [
+        # FE output only: the sweep reruns on the same mesh.
+        (
+            (CONFIG, "vtu_depths_mm = [150.0]", "vtu_depths_mm = [150.0]\nvtu_radius_mm = 3.0"),
+            {"sweep", "loads", "fits", "model", "figures"},
+            {"mesh"},
+        ),
+        # The insertion model's step: no FE at all.
+        ((CONFIG, "increment_mm = 7.5", "increment_mm = 5.0"), {"model"}, {"mesh", "sweep"}),
+        # The user's B-H curve (same values, one more digit): the sweep, not the mesh.
+        (("user_bh.csv", "\n0,0\n", "\n0.0,0\n"), {"sweep"}, {"mesh"}),
+        # The mesh settings: remesh.
+        ((CONFIG, "size_far_mm = 25.0", "size_far_mm = 26.0"), {"mesh", "sweep"}, set()),
+    ],
+    ids=["vtu_radius", "increment", "bh_csv", "mesh_size"],
+)
+def test_an_edit_reruns_exactly_what_depends_on_it(repo, edit, runs, skips):
+    with Edit(repo) as e:
+        e.replace(*edit)
+        steps = plan(repo)
+    assert runs <= steps and not (skips & steps), steps
+
+
+@pytest.mark.parametrize(
+    "module, runs",
+    [
+        ("pipeline/figures.py", {"figures", "provenance"}),
+        ("pipeline/model_stage.py", {"model", "provenance"}),
+        ("pipeline/plotting.py", {"model", "figures", "provenance"}),
+        ("pipeline/fits.py", {"targets", "mesh", "sweep", "loads", "fits", "model", "figures"}),
+    ],
+)
+def test_a_code_edit_reruns_the_rules_that_import_it(repo, module, runs):
+    with Edit(repo) as e:
+        e.touch(module)
+        proc = make(repo, "-n", f"CONFIG={CONFIG}", "reproduce")
+        steps = {m.group(1) for m in re.finditer(r"-m pipeline ([\w-]+)", proc.stdout)}
+    assert runs - {"targets"} <= steps
+    if module != "pipeline/fits.py":
+        assert steps == runs
+
+
+def _prerequisites(db, target_pattern):
+    for line in db.splitlines():
+        m = re.match(rf"^({target_pattern})(?: [^:]*)?\s*&?:(?!=)(.*)$", line)
+        if m:
+            return set(m.group(2).split())
+    raise AssertionError(f"no rule for {target_pattern}")
+
+
+STEP_MODULES = {
+    # step: (modules its code path imports, the rule's target in make's database)
+    "mesh": ("pipeline.stages pipeline.fem_stage", r"meshes/smoke/%\.msh"),
+    "sweep": ("pipeline.stages pipeline.fem_stage", r"results/smoke/forces/%/manifest\.json"),
+    "loads": ("pipeline.stages", r"results/smoke/loads/%\.csv"),
+    "fits": ("pipeline.stages", r"results/smoke/loads/fits\.json"),
+    "model": ("pipeline.stages pipeline.model_stage", r"results/smoke/table1\.csv"),
+    "figures": ("pipeline.stages pipeline.figures", r"results/smoke/figures/fig7\.png"),
+    "targets": ("pipeline.stages pipeline.fem_stage", r"build/smoke/targets\.mk"),
+}
+
+# Loads what every step loads, then, in a forked child per step, that step's modules;
+# prints the repository files each child has imported.
+PROBE = """
+import os, sys, pipeline.__main__
+from pipeline.config import load_config
+load_config(sys.argv[2])
+for step, modules in zip(sys.argv[3::2], sys.argv[4::2]):
+    pid = os.fork()
+    if pid == 0:
+        for m in modules.split():
+            __import__(m)
+        for mod in list(sys.modules.values()):
+            f = getattr(mod, "__file__", None) or ""
+            if f.startswith(sys.argv[1]):
+                print(step, f[len(sys.argv[1]) + 1 :])
+        sys.stdout.flush()
+        os._exit(0)
+    os.waitpid(pid, 0)
+"""
+
+
+def test_every_module_a_rule_imports_is_a_prerequisite(repo):
+    args = [a for step, (mods, _) in STEP_MODULES.items() for a in (step, mods)]
+    env = dict(os.environ, PYTHONPATH=str(repo))
+    out = subprocess.run(
+        [sys.executable, "-c", PROBE, str(repo), CONFIG, *args],
+        cwd=repo,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    imported = {}
+    for line in out.splitlines():
+        step, rel = line.split()
+        imported.setdefault(step, set()).add(rel)
+    # -q: make's rule database without the dry run's reduced graph; nothing is out of date.
+    db = make(repo, "-q", "-p", f"CONFIG={CONFIG}", "reproduce").stdout
+    for step, (_, target) in STEP_MODULES.items():
+        assert "pipeline/config.py" in imported[step]
+        missing = sorted(imported[step] - _prerequisites(db, target))
+        assert missing == [], f"{step}: rule misses {missing}"
+
+
+@pytest.mark.parametrize(
+    "config, message",
+    [
+        ("configs/none.toml", "config file not found"),
+        ("configs", "not a regular file"),
+        ("configs/my study.toml", "must not contain spaces"),
+    ],
+)
+def test_bad_config_path_is_one_line_from_make(repo, config, message):
+    before = snapshot(repo)
+    proc = make(repo, f"CONFIG={config}", "reproduce")
+    assert proc.returncode == 2
+    errors = [ln for ln in proc.stderr.splitlines() if "***" in ln]
+    assert len(errors) == 1 and message in errors[0], proc.stderr
+    assert snapshot(repo) == before
