@@ -92,6 +92,9 @@ def _table_rows(runs, options) -> list[list[Any]]:
 def _load_all_fits(cfg, options, fits_path: Path | None) -> dict | None:
     if fits_path is None:
         return None
+    from pipeline.fits import read_fits
+
+    read_fits(fits_path)  # schema and plausibility (absurd coefficients) before any run
     first = needle.depth_grid(options.depth, options.increment)[0]
     fits = {}
     for case in cfg.cases:
@@ -206,7 +209,8 @@ def _plot_fig5(runs, path: Path, bevel_sign: int) -> None:
                 # Measured tip deflections are magnitudes in the bevel direction (Table 1),
                 # whichever side the model ends on.
                 ax.plot(res.depths[-1] * 1e3, bevel_sign * exp * 1e3, "o", color=color, mfc="none")
-        ax.plot([], [], "o", color="k", mfc="none", label="experiment")
+        if any(getattr(r["case"], f"{mode}_exp") is not None for r in runs):
+            ax.plot([], [], "o", color="k", mfc="none", label="experiment")
         ax.set_title(f"{mode} needle (lines: model)")
         ax.set_xlabel("insertion depth (mm)")
         ax.legend(loc="lower left")

@@ -248,8 +248,23 @@ def _cmd_synth_insertion(a) -> int:
     return 0
 
 
+#: A record whose depths never pass this (mm) was written in metres, not millimetres.
+_MIN_INDENT_MM = 0.05
+
+
+def _check_mm(values: np.ndarray, column: str, record, at_least_mm: float, why: str) -> None:
+    """Reject a length column whose values are obviously in metres (all far too small)."""
+    top = float(np.nanmax(np.abs(values), initial=0.0))
+    if top < at_least_mm:
+        raise ValueError(
+            f"{column}: largest value {top:g} mm in {record}, less than {at_least_mm:g} mm "
+            f"({why}): is the column in metres? Write it in mm"
+        )
+
+
 def _cmd_modulus(a) -> int:
     cols = read_columns(a.record, ("depth_mm", "force_N"), allow_nan=True)
+    _check_mm(cols["depth_mm"], "depth_mm", a.record, _MIN_INDENT_MM, "a plausible indentation")
     depth, force = cols["depth_mm"] * MM, cols["force_N"]
     res = oliver_pharr(
         depth,
@@ -278,6 +293,13 @@ def _cmd_modulus(a) -> int:
 
 def _cmd_toughness(a) -> int:
     cols = read_columns(a.record, ("displacement_mm", "force_N"), allow_nan=True)
+    _check_mm(
+        cols["displacement_mm"],
+        "displacement_mm",
+        a.record,
+        a.sample_length_mm,
+        "the needle must cross --sample-length-mm",
+    )
     x, force = cols["displacement_mm"] * MM, cols["force_N"]
     res = rupture_toughness(
         x,
@@ -545,10 +567,59 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+#: Allowed ranges of the numeric options, by argparse dest: (operator, bound).
+_BOUNDS = {
+    "E_kPa": (">", 0.0),
+    "poisson": ("in", (-1.0, 0.5)),
+    "diameter_mm": (">", 0.0),
+    "depth_mm": (">", 0.0),
+    "contact_offset_mm": (">=", 0.0),
+    "spacing_um": (">", 0.0),
+    "noise_mN": (">=", 0.0),
+    "hysteresis": (">=", 0.0),
+    "gc_N_per_m": (">", 0.0),
+    "sample_length_mm": (">", 0.0),
+    "friction_N_per_m": (">=", 0.0),
+    "travel_mm": (">", 0.0),
+    "relaxation_mm": (">", 0.0),
+    "indenter_modulus_GPa": (">", 0.0),
+    "indenter_poisson": ("in", (-1.0, 0.5)),
+    "unload_fraction": ("in", (0.0, 1.0)),
+    "cut_width_mm": (">", 0.0),
+    "contact_mm": (">=", 0.0),
+    "seeds": (">=", 1),
+    "seed": (">=", 0),
+}
+
+
+def _option(dest: str) -> str:
+    return "--" + dest.replace("_", "-")
+
+
+def check_options(args: argparse.Namespace) -> None:
+    """One-line ValueError for a numeric option that is not finite or out of its range."""
+    for dest, (op, bound) in _BOUNDS.items():
+        value = getattr(args, dest, None)
+        if value is None:
+            continue
+        if not math.isfinite(value):
+            raise ValueError(f"{_option(dest)} = {value}: must be a finite number")
+        if op == "in":
+            lo, hi = bound
+            ok, text = lo < value <= hi, f"in ({lo:g}, {hi:g}]"
+        elif op == ">":
+            ok, text = value > bound, f"> {bound:g}"
+        else:
+            ok, text = value >= bound, f">= {bound:g}"
+        if not ok:
+            raise ValueError(f"{_option(dest)} = {value:g}: must be {text}")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run a tissue subcommand; a bad input is a one-line message on stderr and exit code 2."""
     args = _parser().parse_args(argv)
     try:
+        check_options(args)
         return args.func(args)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)

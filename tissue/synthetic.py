@@ -14,6 +14,7 @@ Both return frozen records holding the arrays and the parameters that made them.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -65,6 +66,13 @@ class IndentationRecord:
     model: str
 
 
+def _positive(name: str, value: float, unit: str) -> None:
+    """One-line ValueError unless ``value`` is a finite number > 0 (a record of NaN or of
+    a negative modulus would be written as if it were data)."""
+    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} = {value!r}: must be a finite number > 0 {unit}")
+
+
 def indentation_record(
     E: float,
     poisson: float,
@@ -92,6 +100,12 @@ def indentation_record(
     """
     if model not in ("sneddon", "hertz"):
         raise ValueError(f"model = {model!r}: must be 'sneddon' or 'hertz'")
+    for name, value in (("E", E), ("indenter_diameter", indenter_diameter)):
+        _positive(name, value, "(SI)")
+    _positive("depth_max", depth_max, "m")
+    _positive("spacing", spacing, "m")
+    if not (math.isfinite(poisson) and -1.0 < poisson <= 0.5):
+        raise ValueError(f"poisson = {poisson!r}: must be in (-1, 0.5]")
     R = indenter_diameter / 2.0
     E_star = E / (1.0 - poisson**2)
     top = contact_offset + depth_max
@@ -148,6 +162,15 @@ def insertion_record(
     ``noise`` (standard deviation) N.  ``travel`` defaults to
     ``contact_offset + 1.5·sample_length``.
     """
+    for name, value in (
+        ("gc", gc),
+        ("needle_diameter", needle_diameter),
+        ("sample_length", sample_length),
+        ("spacing", spacing),
+    ):
+        _positive(name, value, "(SI)")
+    if not (math.isfinite(friction_per_length) and friction_per_length >= 0):
+        raise ValueError(f"friction_per_length = {friction_per_length!r}: must be >= 0 N/m")
     w = needle_diameter if cut_width is None else cut_width
     L1 = sample_length
     if travel is None:
