@@ -47,7 +47,7 @@ def read_centre_line(path: str | Path) -> np.ndarray:
     cols = read_columns(
         paths.user_file(path),
         ("x_mm", "y_mm"),
-        what=f"centre_line_csv = {str(path)!r}",
+        what=str(path),
     )
     xy = np.c_[cols["x_mm"], cols["y_mm"]] * 1e-3
     return np.c_[xy, np.zeros(len(xy))]
@@ -57,8 +57,13 @@ def needle_arc(cfg, case) -> NeedleArc | NeedlePolyline:
     """The FE needle of one case, cut at every sweep depth: an arc of ``cfg.sweep.arc_length``
     through the measured tip deflection, or the case's centre line when it gives one."""
     if case.centre_line_csv is not None:
-        vertices = read_centre_line(case.centre_line_csv)
-        return NeedlePolyline(case.diameter, tuple(map(tuple, vertices)), tuple(cfg.sweep.depths))
+        try:
+            vertices = read_centre_line(case.centre_line_csv)
+            return NeedlePolyline(
+                case.diameter, tuple(map(tuple, vertices)), tuple(cfg.sweep.depths)
+            )
+        except ValueError as exc:
+            raise ValueError(f"centre_line_csv = {case.centre_line_csv!r}: {exc}") from None
     radius = arc_radius(
         cfg.sweep.arc_length, case.arc_tip_deflection, "cases.arc_tip_deflection_mm"
     )
@@ -88,9 +93,7 @@ def validate(cfg) -> None:
         try:
             needle = needle_arc(cfg, case)
         except ValueError as exc:
-            msg = str(exc)
-            prefix = f"cases[{i}]." if msg.startswith("centre_line_csv") else where
-            raise ValueError(prefix + msg) from None
+            raise ValueError(f"cases[{i}].{str(exc).removeprefix('cases.')}") from None
         _validate(cfg, cfg.magnets, needle, where)
     if cfg.air_check is not None:
         ac = near_face_air_check(cfg).air_check

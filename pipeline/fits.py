@@ -258,9 +258,17 @@ def read_fits(path: str | Path) -> dict[str, Any]:
         or not isinstance(doc.get("diameters"), dict)
     ):
         raise ValueError(f"{path}: not a fits file of this schema")
-    for key, entry in doc["diameters"].items():
-        _check_entry(path, key, entry)
+    check_plausible(doc, path)
     return doc
+
+
+def check_plausible(doc: dict[str, Any], path: str | Path, keys: Sequence[str] | None = None):
+    """One-line ValueError if a fit of ``doc["diameters"]`` (those in ``keys``, default all)
+    is not finite, reaches more than :data:`MAX_PLAUSIBLE_LOAD_MN` or puts X1 off the
+    needle anywhere in its depth range."""
+    for key, entry in doc["diameters"].items():
+        if keys is None or key in keys:
+            _check_entry(path, key, entry)
 
 
 def _check_entry(path: str | Path, key: str, entry: Any) -> None:

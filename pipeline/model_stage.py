@@ -92,9 +92,11 @@ def _table_rows(runs, options) -> list[list[Any]]:
 def _load_all_fits(cfg, options, fits_path: Path | None) -> dict | None:
     if fits_path is None:
         return None
-    from pipeline.fits import read_fits
+    import json
 
-    read_fits(fits_path)  # schema and plausibility (absurd coefficients) before any run
+    from pipeline import paths
+    from pipeline.fits import check_plausible
+
     first = needle.depth_grid(options.depth, options.increment)[0]
     fits = {}
     for case in cfg.cases:
@@ -104,6 +106,10 @@ def _load_all_fits(cfg, options, fits_path: Path | None) -> dict | None:
         except needle.LoadsError as exc:
             raise needle.LoadsError(f"{fits_path}: {exc}") from None
         fits[case.diameter] = f
+    # The schema is needle's; whether the numbers are plausible (no absurd coefficients)
+    # is checked here, before any run.
+    keys = [paths.diameter_key(c.diameter) for c in cfg.cases]
+    check_plausible(json.loads(Path(fits_path).read_text()), fits_path, keys)
     return fits
 
 

@@ -81,7 +81,7 @@ def check_unique_tags(values_m: Sequence[float], tag, field: str) -> None:
         t = tag(v)
         if t in seen:
             raise ValueError(
-                f"{field}: {seen[t] * 1e3:g} mm and {v * 1e3:g} mm share the file name {t!r} "
+                f"{field}: {seen[t] * 1e3:.10g} mm and {v * 1e3:.10g} mm share the file name {t!r} "
                 f"(values must differ by at least {TAG_RESOLUTION_MM:g} mm)"
             )
         seen[t] = v

@@ -128,3 +128,29 @@ def test_tip_pole_doublet_does_not_move_x1():
     assert pl.X1 == pytest.approx(52.5 * MM, abs=0.5 * MM)
     tip_moment = np.sum(q[-2:] * ds[-2:] * s[-2:])  # exactly the last two cells
     assert pl.F2 == pytest.approx(tip_moment / L, rel=1e-9)
+
+
+def test_check_cells_accepts_a_tiling_and_names_each_damage():
+    from pipeline.reduce import check_cells
+
+    s, ds = cells(0.1, 100)
+    check_cells(s, ds, 0.1)
+    with pytest.raises(ValueError, match="truncated table"):
+        check_cells(s[:50], ds[:50], 0.1)
+    with pytest.raises(ValueError, match="duplicated row"):
+        check_cells(np.r_[s[:30], s[29:]], np.r_[ds[:30], ds[29:]], 0.1)
+    with pytest.raises(ValueError, match="not at the base"):
+        check_cells(s[1:], ds[1:], 0.1)
+
+
+def test_pull_peaks_are_counted_through_sampling_noise():
+    from pipeline.reduce import count_pull_peaks
+
+    s, _ = cells(0.15, 150)
+    one = gaussian_load(s, 0.06, 0.02, 0.01)
+    rng = np.random.default_rng(0)
+    noisy = one * (1 + 0.3 * rng.standard_normal(s.size))  # cell-to-cell noise: one peak
+    assert count_pull_peaks(s, noisy, 2e-3) == 1
+    two = one + gaussian_load(s, 0.12, 0.02, 0.01)
+    assert count_pull_peaks(s, two, 2e-3) == 2
+    assert reduce_depth(s, two, 0.15, stage=2).pull_peaks == 2

@@ -87,3 +87,29 @@ def test_a_second_config_of_the_same_name_is_refused(targets, tmp_path):
     assert stamp_times(targets.out.parent) == before  # refused before any stamp
     raw["cases"][0]["insertion_force_mN"] = 11.0  # editing the owner's own config is fine
     assert targets(raw) == ["model"]
+
+
+def test_a_force_table_changed_after_the_sweep_is_refused(tmp_path):
+    import json
+
+    from pipeline.io import write_csv, write_json
+    from pipeline.stages import file_hashes, run_loads
+
+    cfg = build_config(load_toml(paths.CONFIGS / "smoke.toml"))
+    forces = tmp_path / "forces"
+    for depth in cfg.sweep.depths:
+        n = round(depth * 1e3)
+        s = [k + 0.5 for k in range(n)]
+        write_csv(
+            forces / f"{paths.depth_tag(depth)}.csv",
+            ["s_mm", "ds_mm", "q_N_per_m"],
+            [[x, 1.0, 0.1] for x in s],
+        )
+    write_json(forces / "manifest.json", {"files": file_hashes(forces, cfg.sweep.depths)})
+    run_loads(cfg, forces, tmp_path / "ok.csv")
+    f = forces / "L150.csv"
+    f.write_text(f.read_text().replace("\n149.5,1,0.1\n", "\n149.5,1,0.2\n"))
+    assert json.loads((forces / "manifest.json").read_text())["files"]["L150.csv"]
+    with pytest.raises(ValueError, match="L150.csv: changed since the sweep"):
+        run_loads(cfg, forces, tmp_path / "bad.csv")
+    assert not (tmp_path / "bad.csv").exists()
