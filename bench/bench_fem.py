@@ -17,7 +17,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from fem import FemSettings, Magnet
-from pipeline import fem_stage
+from pipeline import fem_stage, paths
 from pipeline.config import AirCheck, Case, Sweep, from_table, load_toml
 
 
@@ -59,7 +59,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         out = args.out or Path(tmp)
         for case in cases:
-            tag = f"d{case.diameter * 1e3:.2f}"
+            tag = paths.diameter_tag(case.diameter)
             mesh = out / "meshes" / f"{tag}.msh"
             m = fem_stage.build_mesh(cfg, case, mesh)
             print(

@@ -141,8 +141,8 @@ def _is_vtu_depth(cfg, depth: float) -> bool:
 def sweep(cfg, case, mesh_path: Path, forces_dir: Path, fields_dir: Path) -> list[dict]:
     """Solve every depth of ``cfg.sweep.depths`` on one mesh (warm starts) and write the loads.
 
-    Writes ``forces_dir/L{depth:03d}.csv`` per depth and, for the depths in
-    ``cfg.fem.vtu_depths``, ``fields_dir/L{depth:03d}.vtu`` (B, H, M in the steel and in
+    Writes ``forces_dir/<depth tag>.csv`` per depth (``paths.depth_tag``) and, for the depths in
+    ``cfg.fem.vtu_depths``, ``fields_dir/<depth tag>.vtu`` (B, H, M in the steel and in
     the air farther than ``cfg.fem.vtu_radius`` from it). Returns one info dict per depth.
     """
     needle = needle_arc(cfg, case)

@@ -11,7 +11,6 @@ import datetime as _dt
 import hashlib
 import importlib.metadata
 import json
-import math
 import platform
 import subprocess
 import sys
@@ -316,11 +315,6 @@ def run_fits(cfg: Config, loads_files: Sequence[Path], out: Path) -> dict[str, A
 # --------------------------------------------------------------- air check ---
 
 
-def second_moment(diameter: float) -> float:
-    """Second moment of area (m⁴) of a solid round wire of ``diameter`` (m)."""
-    return math.pi * diameter**4 / 64
-
-
 def run_air_check(cfg: Config, out: Path, q_csv: Path) -> dict[str, Any]:
     """The §3.3 in-air check: FE load on the deflected wire → stage-2 point loads → cantilever.
 
@@ -334,7 +328,9 @@ def run_air_check(cfg: Config, out: Path, q_csv: Path) -> dict[str, Any]:
     cfg = fem_stage.near_face_air_check(cfg)
     info = fem_stage.air_check_load(cfg, q_csv)
     s, q, ds = read_force_file(q_csv)
-    EI = cfg.model.youngs_modulus * second_moment(ac.diameter)
+    from needle import section
+
+    EI = section(ac.diameter, cfg.model.youngs_modulus)[0]  # the needle model's own EI
     opts = cfg.loads
     detected = reduce_depth(s, q, ac.length, None, opts.stage_moment_tol, ds, opts.end_zone)
     pl = reduce_depth(s, q, ac.length, 2, opts.stage_moment_tol, ds, opts.end_zone)

@@ -26,7 +26,7 @@ from bench_fem import fem_config  # noqa: E402
 
 from fem import NeedleArc, arc_radius, mesh_geometry  # noqa: E402
 from fem.study import NeedleStudy  # noqa: E402
-from pipeline import fem_stage  # noqa: E402
+from pipeline import fem_stage, paths  # noqa: E402
 
 IMG = Path(__file__).resolve().parent.parent / "docs" / "img"
 
@@ -150,7 +150,8 @@ def study_fig7(forces_dir: Path, depths=(30, 50, 70, 90, 120, 150)):
 
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4), gridspec_kw={"width_ratios": [2, 1]})
     for L in depths:
-        d = np.genfromtxt(forces_dir / f"L{L:03d}.csv", delimiter=",", names=True)
+        table = forces_dir / f"{paths.depth_tag(L * 1e-3)}.csv"
+        d = np.genfromtxt(table, delimiter=",", names=True)
         (line,) = ax.plot(d["s_mm"], d["q_distributed_N_per_m"], lw=1, label=f"L = {L} mm")
         tip = d["tip_point_N"][-1]
         ax.annotate(
