@@ -65,7 +65,9 @@ bench-needle: $(INSTALLED)
 	$(PY) bench/bench_needle.py
 
 TISSUE_OUT := results/tissue
-TISSUE_CODE := $(wildcard tissue/*.py) pipeline/tissue_cli.py
+TISSUE_CODE := $(wildcard tissue/*.py) pipeline/__init__.py pipeline/__main__.py pipeline/tissue_cli.py \
+               pipeline/figures.py pipeline/plotting.py pipeline/io.py pipeline/paths.py \
+               pipeline/config.py pipeline/fits.py pipeline/reduce.py
 tissue: $(TISSUE_OUT)/tissue-check.json $(TISSUE_OUT)/recovery.csv
 
 $(TISSUE_OUT)/tissue-check.json: configs/paper.toml $(TISSUE_CODE) | $(INSTALLED)

@@ -25,21 +25,18 @@ from pathlib import Path
 
 import numpy as np
 
+from pipeline.figures import plot_indentation, plot_insertion
 from pipeline.io import read_columns, write_csv, write_json
-from pipeline.plotting import save, subplots
 from tissue import (
-    IndentationResult,
     PhantomSpec,
-    ToughnessResult,
-    clean_indentation,
-    clean_insertion,
     indentation_record,
     insertion_record,
     oliver_pharr,
     rupture_toughness,
 )
+from tissue.recovery import RECOVERY_COLUMNS, recovery_table
 
-__all__ = ["main", "plot_indentation", "plot_insertion"]
+__all__ = ["main"]
 
 MM = 1e-3
 MN = 1e-3
@@ -101,81 +98,6 @@ def _to_json(result, units: dict) -> dict:
             value = None
         out[key] = value
     return out
-
-
-# ------------------------------------------------------------------- plots ---
-def plot_indentation(
-    depth, force, res: IndentationResult, path: str | Path, pdf: bool = True
-) -> None:
-    """Fig. 6a-like plot: load vs depth below contact, unloading fit and tangent, phases shaded.
-
-    ``depth`` (m) and ``force`` (N): the record as analysed, shape (n,).
-    """
-    h, P, _rows, i_max = clean_indentation(depth, force, drop_nan=True)
-    d = (h - res.contact_offset) / MM
-    Pn = P - res.baseline
-    fit_lo, fit_hi = ((v - res.contact_offset) / MM for v in res.fit_depth_range)
-    fig, ax = subplots()
-    ax.axvspan(min(d.min(), 0.0), 0.0, color="0.85", lw=0, label="in air")
-    ax.axvspan(fit_lo, fit_hi, color="C1", alpha=0.2, lw=0, label="unloading fit window")
-    ax.plot(d[: i_max + 1], Pn[: i_max + 1], ".", color="C0", ms=1.5, label="loading")
-    ax.plot(d[i_max:], Pn[i_max:], ".", color="C2", ms=1.5, label="unloading")
-    hh = np.linspace(res.fit_depth_range[0], res.fit_depth_range[1], 100)
-    poly = np.polynomial.Polynomial(res.unload_poly)
-    ax.plot((hh - res.contact_offset) / MM, poly(hh), "-", color="C3", label="degree-4 fit")
-    h_max_mm, h_c_mm = res.h_max / MM, res.contact_depth / MM
-    h_s = res.h_max - res.P_max / res.stiffness  # tangent meets P = 0 here
-    ax.plot(
-        [h_s / MM, h_max_mm], [0.0, res.P_max], "--", color="k", lw=0.8, label="contact stiffness S"
-    )
-    ax.axvline(h_c_mm, color="0.4", lw=0.8, ls=":")
-    ax.annotate("$h_c$", (h_c_mm, 0.05 * res.P_max), xytext=(3, 0), textcoords="offset points")
-    ax.set_xlabel("depth below first contact (mm)")
-    ax.set_ylabel("indentation force (N)")
-    ax.set_title(f"{2 * res.indenter_radius / MM:g} mm sphere: E = {res.E / KPA:.2f} kPa")
-    ax.legend(loc="upper left", fontsize=6)
-    save(fig, path, pdf=pdf)
-
-
-def plot_insertion(
-    displacement, force, res: ToughnessResult, path: str | Path, pdf: bool = True
-) -> None:
-    """Fig. 6b-like plot: insertion force vs displacement with the phases of Eqs. 15–17 shaded.
-
-    ``displacement`` (m) and ``force`` (N): the record as analysed, shape (n,).
-    """
-    x, F, _rows = clean_insertion(displacement, force, sort=True, drop_nan=True)
-    xm = x / MM
-    Fn = F - res.baseline
-    fig, ax = subplots()
-    ax.axvspan(
-        res.contact / MM, res.exit / MM, color="C0", alpha=0.15, lw=0, label="rupture phase ($F_1$)"
-    )
-    ax.axvspan(res.exit / MM, res.plateau_start / MM, color="0.8", lw=0, label="relaxation")
-    ax.axvspan(
-        res.plateau_start / MM,
-        res.plateau_end / MM,
-        color="C2",
-        alpha=0.15,
-        lw=0,
-        label="friction only ($F_2$)",
-    )
-    ax.plot(xm, Fn, "-", color="C0", lw=0.6)
-    ax.hlines(res.plateau_force, res.plateau_start / MM, res.plateau_end / MM, colors="C2", lw=1.2)
-    s = np.array([0.0, res.sample_length])
-    ax.plot(
-        (res.contact + s) / MM,
-        res.plateau_force * s / res.sample_length,
-        "--",
-        color="C2",
-        lw=0.8,
-        label="friction share of $F_1$ (from $F_2$)",
-    )
-    ax.set_xlabel("needle displacement (mm)")
-    ax.set_ylabel("insertion force (N)")
-    ax.set_title(f"$G_c$ = {res.gc:.1f} N/m (Eqs. 15–17)")
-    ax.legend(loc="lower right", fontsize=6)
-    save(fig, path, pdf=pdf)
 
 
 # -------------------------------------------------------------- commands ---
@@ -392,81 +314,9 @@ def _load_spec(config) -> PhantomSpec:
 
 
 def _cmd_recovery(a) -> int:
-    """Recovery errors of both chains over seeds, with and without noise, and E's bias vs depth."""
-    spec = _load_spec(a.config)
-    rows = []
-
-    def e_err(noise, seed, depth, hysteresis):
-        r = indentation_record(
-            spec.modulus,
-            spec.poisson,
-            indenter_diameter=spec.indenter_diameter,
-            depth_max=depth,
-            spacing=depth / 400,
-            noise=noise,
-            hysteresis=hysteresis,
-            seed=seed,
-        )
-        res = oliver_pharr(
-            r.depth, r.force, poisson=spec.poisson, indenter_diameter=spec.indenter_diameter
-        )
-        return res.E / spec.modulus - 1.0
-
-    def g_err(noise, seed):
-        r = insertion_record(
-            spec.toughness,
-            spec.needle_diameter,
-            spec.sample_length,
-            spec.friction_per_length,
-            noise=noise,
-            seed=seed,
-        )
-        res = rupture_toughness(
-            r.displacement,
-            r.force,
-            sample_length=spec.sample_length,
-            needle_diameter=spec.needle_diameter,
-        )
-        return res.gc / spec.toughness - 1.0
-
-    cases = [
-        ("E", "none", 0.0, [e_err(0.0, 0, spec.indentation_depth, spec.hysteresis)]),
-        (
-            "E",
-            f"{spec.indentation_noise / MN:g} mN",
-            spec.indentation_noise,
-            [
-                e_err(spec.indentation_noise, s, spec.indentation_depth, spec.hysteresis)
-                for s in range(a.seeds)
-            ],
-        ),
-        ("G_c", "none", 0.0, [g_err(0.0, 0)]),
-        (
-            "G_c",
-            f"{spec.insertion_noise / MN:g} mN",
-            spec.insertion_noise,
-            [g_err(spec.insertion_noise, s) for s in range(a.seeds)],
-        ),
-    ]
-    for quantity, label, _noise, errs in cases:
-        e = np.asarray(errs)
-        rows.append(
-            [
-                quantity,
-                label,
-                spec.indentation_depth / MM if quantity == "E" else None,
-                e.size,
-                e.mean(),
-                e.std(),
-                np.abs(e).max(),
-            ]
-        )
-    for frac in (0.1, 0.2, 0.4, 0.8):
-        depth = frac * spec.indenter_diameter / 2
-        e = e_err(0.0, 0, depth, 0.0)
-        rows.append(["E", "none", depth / MM, 1, e, 0.0, abs(e)])
-    cols = ["quantity", "noise", "depth_mm", "n_seeds", "mean_error", "std_error", "max_abs_error"]
-    write_csv(a.out, cols, rows)
+    """Recovery errors of both chains over seeds (:func:`tissue.recovery.recovery_table`)."""
+    rows = recovery_table(_load_spec(a.config), a.seeds)
+    write_csv(a.out, RECOVERY_COLUMNS, rows)
     for r in rows:
         print(
             ", ".join(
