@@ -14,6 +14,7 @@ from pipeline.config import Config
 from pipeline.fits import evaluate, read_fits, read_loads_table
 from pipeline.io import read_columns
 from pipeline.plotting import DOUBLE, save, subplots
+from pipeline.reduce import check_cells
 from tissue import IndentationResult, ToughnessResult, clean_indentation, clean_insertion
 
 __all__ = ["fig7", "fig8", "plot_indentation", "plot_insertion"]
@@ -41,8 +42,13 @@ def fig7(cfg: Config, forces_dir: Path, fits_path: Path, out: Path, diameter: fl
         for k, depth in enumerate(group):
             path = forces_dir / f"{paths.depth_tag(depth * 1e-3)}.csv"
             data = read_columns(
-                path, ("s_mm", "q_N_per_m"), ("q_distributed_N_per_m", "tip_point_N")
+                path, ("s_mm", "q_N_per_m"), ("q_distributed_N_per_m", "tip_point_N", "ds_mm")
             )
+            if "ds_mm" in data:  # a damaged table is an error, not a wrong curve
+                try:
+                    check_cells(data["s_mm"] * 1e-3, data["ds_mm"] * 1e-3, depth * 1e-3)
+                except ValueError as exc:
+                    raise ValueError(f"{path}: {exc}") from None
             q = data.get("q_distributed_N_per_m", data["q_N_per_m"])
             tip_mN = data["tip_point_N"][-1] * 1e3 if "tip_point_N" in data else 0.0
             colour = cmap(k / max(1, len(group) - 1))

@@ -327,7 +327,7 @@ def run_air_check(cfg: Config, out: Path, q_csv: Path) -> dict[str, Any]:
         raise ValueError("air_check: the config has no [air_check] section")
     cfg = fem_stage.near_face_air_check(cfg)
     info = fem_stage.air_check_load(cfg, q_csv)
-    s, q, ds = read_force_file(q_csv)
+    s, q, ds = read_force_file(q_csv, ac.length)
     from needle import section
 
     EI = section(ac.diameter, cfg.model.youngs_modulus)[0]  # the needle model's own EI
