@@ -62,10 +62,10 @@ def _run(args: argparse.Namespace) -> None:
     if args.step == "check":
         import json
 
-        from pipeline import fem_stage
+        from pipeline import stages
         from pipeline.config import resolved
 
-        fem_stage.validate(cfg)  # what make would reject later, before anything runs
+        stages.validate(cfg)  # what make would reject later, before anything runs
         print(json.dumps(resolved(cfg), indent=1))
         return
     from pipeline import stages

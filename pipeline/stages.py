@@ -179,6 +179,21 @@ def _make_words(values) -> str:
     return " ".join(out)
 
 
+def validate(cfg: Config) -> None:
+    """Everything a later stage would reject, as a one-line ValueError, before any work:
+    the FE inputs (:func:`pipeline.fem_stage.validate`) and an insertion deeper than the
+    FE sweep (the model would find the fits too short after the whole sweep)."""
+    from pipeline import fem_stage
+
+    fem_stage.validate(cfg)
+    deepest = cfg.sweep.depths[-1]
+    if cfg.model.depth > deepest * (1 + 1e-9):
+        raise ValueError(
+            f"model.depth_mm = {cfg.model.depth * 1e3:g}: deeper than the FE sweep's deepest "
+            f"depth {deepest * 1e3:g} mm (sweep.depths_mm), which the load fits end at"
+        )
+
+
 def write_targets(
     cfg: Config, config_path: Path, out: Path, results: Path | None = None
 ) -> list[str]:
@@ -189,9 +204,7 @@ def write_targets(
     make rebuilds exactly what a config edit (or an edit of a file it names) affects.
     ``results`` defaults to the config's results folder. Returns the stamps rewritten.
     """
-    from pipeline import fem_stage
-
-    fem_stage.validate(cfg)
+    validate(cfg)
     results = paths.results_dir(cfg.name) if results is None else Path(results)
     _make_words([config_path])
     files = [_repo_relative(f) for f in user_files(cfg).values()]

@@ -129,6 +129,10 @@ CASES = {
         config_case(edit("depths_mm = [75.0, 150.0]", "depths_mm = [150.0, 75.0]")),
         "depths_mm",
     ),
+    "model_deeper_than_sweep": (
+        config_case(edit("depths_mm = [75.0, 150.0]", "depths_mm = [75.0, 140.0]"), "check"),
+        "model.depth_mm",
+    ),
     "bad_name": (config_case(edit('name = "badinput"', 'name = "a b"')), "name"),
     "not_toml": (config_case("name = [unclosed\n"), "not valid TOML"),
     "magnet_overlaps_needle": (
