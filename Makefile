@@ -98,7 +98,7 @@ ifneq ($(shell test -f '$(CONFIG)' && echo file),file)
 $(error CONFIG=$(CONFIG): not a regular file (give a .toml file))
 endif
 # build/ and results/ are both keyed by the config's name (read without the package).
-NAME := $(shell $(PY) -c 'import sys, tomllib; print(tomllib.load(open(sys.argv[1], "rb")).get("name", ""))' '$(CONFIG)' 2>/dev/null)
+NAME := $(shell $(PYTHON) -c 'import sys, tomllib; print(tomllib.load(open(sys.argv[1], "rb")).get("name", ""))' '$(CONFIG)' 2>/dev/null)
 TARGETS_MK := build/$(or $(NAME),$(STEM))/targets.mk
 
 # Every module a step imports: the CLI and config load the packages whose dataclasses
