@@ -105,7 +105,7 @@ TARGETS_MK := build/$(or $(NAME),$(STEM))/targets.mk
 # define the config's sections (fem, needle, tissue), so each rule runs all of them.
 CORE_CODE := $(wildcard pipeline/__init__.py fem/*.py needle/*.py tissue/*.py) \
              pipeline/__main__.py pipeline/config.py pipeline/paths.py pipeline/io.py \
-             pipeline/stages.py pipeline/fits.py pipeline/reduce.py
+             pipeline/stages.py pipeline/provenance.py pipeline/fits.py pipeline/reduce.py
 FEM_CODE := $(CORE_CODE) $(wildcard fem/data/*) pipeline/fem_stage.py
 MODEL_CODE := $(CORE_CODE) pipeline/model_stage.py pipeline/plotting.py
 FIGURE_CODE := $(CORE_CODE) pipeline/figures.py pipeline/plotting.py
@@ -160,7 +160,7 @@ $(LOAD_FIGS) &: $(FITS) $(LOADS) $(CASES:%=$(OUT)/forces/%/manifest.json) $(FIGU
 $(OUT)/air_check.json: $(STAMPS)/air.json $(FEM_CODE)
 	$(RUN) air-check --config $(CONFIG) --out $@
 
-$(OUT)/provenance.json: $(FITS) $(MODEL_OUT) $(LOAD_FIGS) $(AIR)
-	$(RUN) provenance --config $(CONFIG) --out $@ $^
+$(OUT)/provenance.json: $(FITS) $(MODEL_OUT) $(LOAD_FIGS) $(AIR) $(CORE_CODE)
+	$(RUN) provenance --config $(CONFIG) --out $@ $(filter $(OUT)/%,$^)
 endif
 endif

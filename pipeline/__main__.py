@@ -62,16 +62,16 @@ def _run(args: argparse.Namespace) -> None:
     if args.step == "check":
         import json
 
-        from pipeline import stages
+        from pipeline import provenance
         from pipeline.config import resolved
 
-        stages.validate(cfg)  # what make would reject later, before anything runs
+        provenance.validate(cfg)  # what make would reject later, before anything runs
         print(json.dumps(resolved(cfg), indent=1))
         return
-    from pipeline import stages
+    from pipeline import provenance, stages
 
     if args.step == "targets":
-        changed = stages.write_targets(cfg, args.config, args.out)
+        changed = provenance.write_targets(cfg, args.config, args.out)
         if changed:
             print(f"config {args.config}: inputs changed for {', '.join(changed)}", file=sys.stderr)
     elif args.step == "mesh":
@@ -126,7 +126,7 @@ def _run(args: argparse.Namespace) -> None:
             file=sys.stderr,
         )
     elif args.step == "provenance":
-        stages.run_provenance(cfg, args.config, args.out, args.files)
+        provenance.run_provenance(cfg, args.config, args.out, args.files)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import glob
+import hashlib
 import io
 import json
 import os
@@ -26,6 +27,7 @@ __all__ = [
     "atomic_path",
     "atomic_paths",
     "read_columns",
+    "sha256_file",
     "write_bytes",
     "write_csv",
     "write_json",
@@ -88,6 +90,11 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` only on success."""
     with atomic_paths(path) as (tmp,):
         yield tmp
+
+
+def sha256_file(path: str | Path) -> str:
+    """SHA-256 of a file's bytes, as hex."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def write_bytes(path: str | Path, data: bytes) -> None:

@@ -206,7 +206,8 @@ STEP_MODULES = {
     "fits": ("pipeline.stages", r"results/smoke/loads/fits\.json"),
     "model": ("pipeline.stages pipeline.model_stage", r"results/smoke/table1\.csv"),
     "figures": ("pipeline.stages pipeline.figures", r"results/smoke/figures/fig7\.png"),
-    "targets": ("pipeline.stages pipeline.fem_stage", r"build/smoke/targets\.mk"),
+    "targets": ("pipeline.provenance pipeline.fem_stage", r"build/smoke/targets\.mk"),
+    "provenance": ("pipeline.provenance", r"results/smoke/provenance\.json"),
 }
 
 # Loads what every step loads, then, in a forked child per step, that step's modules;

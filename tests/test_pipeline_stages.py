@@ -8,7 +8,7 @@ import pytest
 
 from pipeline import paths
 from pipeline.config import build_config, load_toml
-from pipeline.stages import write_targets
+from pipeline.provenance import write_targets
 
 
 def stamp_times(folder):
