@@ -29,6 +29,9 @@ __all__ = [
     "CONVENTION",
     "LOADS_COLUMNS",
     "LoadFitOptions",
+    "MAX_PLAUSIBLE_LOAD_MN",
+    "check_plausible",
+    "evaluate",
     "fit_diameter",
     "fit_polynomial",
     "read_fits",
@@ -67,7 +70,8 @@ class LoadFitOptions:
     #: Cells this close to the tip form the tip region (the end pole); the pull peak is not
     #: searched this close to the base.
     end_zone: float = dataclasses.field(default=2e-3, metadata={"unit": "mm", "gt": 0.0})
-    #: Add the exact point F(0) = 0 (a needle of zero length carries no load) to the stage-1 fit.
+    #: Fit stage 1 without a constant term, so F(0) = 0 exactly (a needle of zero length
+    #: carries no load) and the fit is valid from zero depth.
     anchor_origin: bool = True
     #: Warn when a fit's RMS residual exceeds this fraction of its data's largest magnitude.
     residual_warn: float = dataclasses.field(default=0.1, metadata={"gt": 0.0})
@@ -289,7 +293,8 @@ def _check_entry(path: str | Path, key: str, entry: Any) -> None:
                 f"{where}.{name}: fit reaches {np.max(np.abs(v)):.3g} mN over depth_range_mm "
                 f"(implausible: more than {MAX_PLAUSIBLE_LOAD_MN:g} mN)"
             )
-        if name == "X1_mm" and (np.any(v < -1e-6) or np.any(v > dense[applies] + 1e-6)):
+        slack = 0.01 * hi  # a linear fit may overshoot a peak near the tip a little
+        if name == "X1_mm" and (np.any(v < -slack) or np.any(v > dense[applies] + slack)):
             raise ValueError(f"{where}.X1_mm: fit leaves the inserted needle [0, depth]")
 
 
