@@ -62,14 +62,16 @@ def _run(args: argparse.Namespace) -> None:
     if args.step == "check":
         import json
 
+        from pipeline import provenance
         from pipeline.config import resolved
 
+        provenance.validate(cfg)  # what make would reject later, before anything runs
         print(json.dumps(resolved(cfg), indent=1))
         return
-    from pipeline import stages
+    from pipeline import provenance, stages
 
     if args.step == "targets":
-        changed = stages.write_targets(cfg, args.config, args.out)
+        changed = provenance.write_targets(cfg, args.config, args.out)
         if changed:
             print(f"config {args.config}: inputs changed for {', '.join(changed)}", file=sys.stderr)
     elif args.step == "mesh":
@@ -89,7 +91,12 @@ def _run(args: argparse.Namespace) -> None:
         # Written last: its presence means every depth of the sweep is complete.
         write_json(
             args.out / "manifest.json",
-            {"case": args.case, "depths": info, "seconds": round(time.perf_counter() - t0, 1)},
+            {
+                "case": args.case,
+                "depths": info,
+                "files": stages.file_hashes(args.out, cfg.sweep.depths),
+                "seconds": round(time.perf_counter() - t0, 1),
+            },
         )
     elif args.step == "loads":
         _, switch = stages.run_loads(cfg, args.forces, args.out)
@@ -119,7 +126,7 @@ def _run(args: argparse.Namespace) -> None:
             file=sys.stderr,
         )
     elif args.step == "provenance":
-        stages.run_provenance(cfg, args.config, args.out, args.files)
+        provenance.run_provenance(cfg, args.config, args.out, args.files)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,6 +1,6 @@
 """Thin glue between the pipeline and :mod:`fem`: meshes, the depth sweep and the §3.3 air check.
 
-Load files (one per depth, ``L{depth_mm:03d}.csv``) have the columns
+Load files (one per depth, named by ``pipeline.paths.depth_tag``: ``L090.csv``) have the columns
 
 * ``s_mm`` — bin centre, arc length from the base; ``ds_mm`` — bin width. The bins are
   uniform (``fem.bin_width``) and tile [0, L], except that the last one is split to end
@@ -44,11 +44,10 @@ __all__ = ["air_check_load", "build_mesh", "needle_arc", "sweep"]
 
 def read_centre_line(path: str | Path) -> np.ndarray:
     """Vertices (k, 3) m of a centre-line CSV with columns ``x_mm, y_mm`` (base first)."""
-    p = Path(path)
     cols = read_columns(
-        p if p.is_absolute() else paths.ROOT / p,
+        paths.user_file(path),
         ("x_mm", "y_mm"),
-        what=f"centre_line_csv = {str(path)!r}",
+        what=str(path),
     )
     xy = np.c_[cols["x_mm"], cols["y_mm"]] * 1e-3
     return np.c_[xy, np.zeros(len(xy))]
@@ -58,8 +57,13 @@ def needle_arc(cfg, case) -> NeedleArc | NeedlePolyline:
     """The FE needle of one case, cut at every sweep depth: an arc of ``cfg.sweep.arc_length``
     through the measured tip deflection, or the case's centre line when it gives one."""
     if case.centre_line_csv is not None:
-        vertices = read_centre_line(case.centre_line_csv)
-        return NeedlePolyline(case.diameter, tuple(map(tuple, vertices)), tuple(cfg.sweep.depths))
+        try:
+            vertices = read_centre_line(case.centre_line_csv)
+            return NeedlePolyline(
+                case.diameter, tuple(map(tuple, vertices)), tuple(cfg.sweep.depths)
+            )
+        except ValueError as exc:
+            raise ValueError(f"centre_line_csv = {case.centre_line_csv!r}: {exc}") from None
     radius = arc_radius(
         cfg.sweep.arc_length, case.arc_tip_deflection, "cases.arc_tip_deflection_mm"
     )
@@ -67,10 +71,50 @@ def needle_arc(cfg, case) -> NeedleArc | NeedlePolyline:
     return NeedleArc(case.diameter, radius, bend, tuple(cfg.sweep.depths))
 
 
-def _validate(cfg, magnets, needle: NeedleArc | NeedlePolyline) -> None:
+def _validate(cfg, magnets, needle: NeedleArc | NeedlePolyline, where: str = "") -> None:
     """Every bad input is a one-line ValueError before anything is written."""
-    check_layout(tuple(magnets), needle)
+    try:
+        check_layout(tuple(magnets), needle)
+    except ValueError as exc:
+        raise ValueError(f"{where}{exc}") from None
     needle_material(cfg.fem.bh_curve, cfg.fem.linear_mur)
+
+
+def validate(cfg) -> None:
+    """Check everything the FE stage would reject later (centre-line and B-H CSVs, magnets
+    overlapping each other or a needle, the air-check layout), as one-line ValueErrors.
+
+    ``python -m pipeline check`` and ``targets`` call this before writing anything.
+    """
+    for i, case in enumerate(cfg.cases):
+        where = f"cases[{i}] ({paths.diameter_tag(case.diameter)}): "
+        if case.centre_line_csv is not None:
+            where = f"cases[{i}].centre_line_csv = {case.centre_line_csv!r}: "
+        try:
+            needle = needle_arc(cfg, case)
+        except ValueError as exc:
+            raise ValueError(f"cases[{i}].{str(exc).removeprefix('cases.')}") from None
+        _validate(cfg, cfg.magnets, needle, where)
+    if cfg.air_check is not None:
+        ac = near_face_air_check(cfg).air_check
+        magnets = place_magnets(tuple(cfg.magnets), ac.magnet_offset)
+        radius = arc_radius(ac.length, ac.deflection, "air_check.deflection_mm")
+        _validate(cfg, magnets, NeedleArc(ac.diameter, radius, 1, (ac.length,)), "air_check: ")
+
+
+def near_face_air_check(cfg):
+    """``cfg`` with ``air_check.magnet_offset`` measured to the magnets' near face (the FE
+    stage places magnets by their near face; ``offset_to = "centre"`` is converted)."""
+    import dataclasses
+
+    from fem import magnets_bounding_box
+
+    ac = cfg.air_check
+    if ac is None or ac.offset_to != "centre":
+        return cfg
+    lo, hi = magnets_bounding_box(cfg.magnets)
+    near_face = ac.magnet_offset - 0.5 * (hi[1] - lo[1])
+    return dataclasses.replace(cfg, air_check=dataclasses.replace(ac, magnet_offset=near_face))
 
 
 def build_mesh(cfg, case, out_path: Path) -> dict:
@@ -97,23 +141,28 @@ def _is_vtu_depth(cfg, depth: float) -> bool:
 def sweep(cfg, case, mesh_path: Path, forces_dir: Path, fields_dir: Path) -> list[dict]:
     """Solve every depth of ``cfg.sweep.depths`` on one mesh (warm starts) and write the loads.
 
-    Writes ``forces_dir/L{depth:03d}.csv`` per depth and, for the depths in
-    ``cfg.fem.vtu_depths``, ``fields_dir/L{depth:03d}.vtu`` (B, H, M in the steel and in
+    Writes ``forces_dir/<depth tag>.csv`` per depth (``paths.depth_tag``) and, for the depths in
+    ``cfg.fem.vtu_depths``, ``fields_dir/<depth tag>.vtu`` (B, H, M in the steel and in
     the air farther than ``cfg.fem.vtu_radius`` from it). Returns one info dict per depth.
     """
     needle = needle_arc(cfg, case)
     _validate(cfg, cfg.magnets, needle)
-    study = NeedleStudy(mesh_path, tuple(cfg.magnets), needle, cfg.fem)
     out = []
-    bar = _progress(len(needle.cuts), f"FE d={case.diameter * 1e3:.2f} mm")
+    bar = _progress(len(needle.cuts), f"FE {paths.diameter_tag(case.diameter)}")
     try:
+        # Setup (mesh loading, source field, assembly) and VTU export take as long as
+        # several depths: say so on the bar instead of leaving it frozen.
+        bar.set_postfix_str("setup: loading the mesh, source field, assembly", refresh=True)
+        study = NeedleStudy(mesh_path, tuple(cfg.magnets), needle, cfg.fem)
         for k, depth in enumerate(needle.cuts):
             t0 = time.perf_counter()
+            tag = paths.depth_tag(depth)
+            bar.set_postfix_str(f"solving {tag}", refresh=True)
             sol = study.solve_cut(k)
             res = study.loads(k, sol)
-            tag = paths.depth_tag(depth)
             write_csv(Path(forces_dir) / f"{tag}.csv", COLUMNS, res.rows())
             if _is_vtu_depth(cfg, depth):
+                bar.set_postfix_str(f"writing fields {tag}.vtu", refresh=True)
                 with atomic_path(Path(fields_dir) / f"{tag}.vtu") as tmp:
                     study.field_mesh(sol, cfg.fem.vtu_radius).write(str(tmp), compression="lzma")
             info = dict(res.info, seconds=time.perf_counter() - t0)

@@ -92,6 +92,11 @@ def _table_rows(runs, options) -> list[list[Any]]:
 def _load_all_fits(cfg, options, fits_path: Path | None) -> dict | None:
     if fits_path is None:
         return None
+    import json
+
+    from pipeline import paths
+    from pipeline.fits import check_plausible
+
     first = needle.depth_grid(options.depth, options.increment)[0]
     fits = {}
     for case in cfg.cases:
@@ -101,6 +106,10 @@ def _load_all_fits(cfg, options, fits_path: Path | None) -> dict | None:
         except needle.LoadsError as exc:
             raise needle.LoadsError(f"{fits_path}: {exc}") from None
         fits[case.diameter] = f
+    # The schema is needle's; whether the numbers are plausible (no absurd coefficients)
+    # is checked here, before any run.
+    keys = [paths.diameter_key(c.diameter) for c in cfg.cases]
+    check_plausible(json.loads(Path(fits_path).read_text()), fits_path, keys)
     return fits
 
 
@@ -206,7 +215,8 @@ def _plot_fig5(runs, path: Path, bevel_sign: int) -> None:
                 # Measured tip deflections are magnitudes in the bevel direction (Table 1),
                 # whichever side the model ends on.
                 ax.plot(res.depths[-1] * 1e3, bevel_sign * exp * 1e3, "o", color=color, mfc="none")
-        ax.plot([], [], "o", color="k", mfc="none", label="experiment")
+        if any(getattr(r["case"], f"{mode}_exp") is not None for r in runs):
+            ax.plot([], [], "o", color="k", mfc="none", label="experiment")
         ax.set_title(f"{mode} needle (lines: model)")
         ax.set_xlabel("insertion depth (mm)")
         ax.legend(loc="lower left")
