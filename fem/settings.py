@@ -158,7 +158,15 @@ class FemSettings:
     ``eggshell_thickness`` diameters thick, faceting ``volume_correction``;
     ``source_cells`` cells per magnet for the recoil-permeability source. Output: VTU at
     ``vtu_depths`` (the steel, and the cells farther than ``vtu_radius`` from the needle).
-    See docs/fem-verification.md.
+    Solver: ``solver`` "fe" (this 3-D FE, the reference) or "wire" (:mod:`fem.wire`, the
+    thin-wire integral solver, no mesh): segments of ``wire_end_segment_diameters``
+    diameters at the needle's ends growing at ``wire_segment_growth`` up to
+    ``wire_max_segment``; the axial self-field of the disc charges averaged over the
+    cross-section (``wire_self_field = "section_mean"``) or taken on the axis; the source
+    field tabulated every ``wire_table_spacing`` along the needle; a needle nearer than
+    ``wire_min_clearance_diameters`` diameters to a magnet is refused; Newton to a
+    residual of ``wire_newton_rtol`` (of the largest |M|) within ``wire_max_iter``
+    steps. See docs/fem-verification.md.
     """
 
     air_margin: float = dataclasses.field(default=0.05, metadata={"unit": "mm", "gt": 0.0})
@@ -192,6 +200,25 @@ class FemSettings:
         default=(0.03, 0.09, 0.15), metadata={"unit": "mm", "gt": 0.0}
     )
     vtu_radius: float = dataclasses.field(default=2e-3, metadata={"unit": "mm", "gt": 0.0})
+    solver: str = dataclasses.field(default="fe", metadata={"choices": ("fe", "wire")})
+    wire_end_segment_diameters: float = dataclasses.field(
+        default=0.25, metadata={"gt": 0.0, "le": 10.0}
+    )
+    wire_segment_growth: float = dataclasses.field(default=0.25, metadata={"gt": 0.0, "le": 2.0})
+    wire_max_segment: float = dataclasses.field(
+        default=0.5e-3, metadata={"unit": "mm", "gt": 0.0, "le": 0.01}
+    )
+    wire_table_spacing: float = dataclasses.field(
+        default=0.5e-3, metadata={"unit": "mm", "gt": 0.0, "le": 0.01}
+    )
+    wire_self_field: str = dataclasses.field(
+        default="section_mean", metadata={"choices": ("section_mean", "on_axis")}
+    )
+    wire_min_clearance_diameters: float = dataclasses.field(
+        default=3.0, metadata={"ge": 1.0, "le": 1000.0}
+    )
+    wire_newton_rtol: float = dataclasses.field(default=1e-8, metadata={"gt": 0.0, "lt": 1e-2})
+    wire_max_iter: int = dataclasses.field(default=60, metadata={"ge": 1})
 
     def __post_init__(self):
         if self.size_magnet > self.size_far:

@@ -35,7 +35,7 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument("--case", required=True, help="diameter tag, e.g. d0.38")
     sp = step("sweep", "solve the FE model at every insertion depth of one diameter")
     sp.add_argument("--case", required=True)
-    sp.add_argument("--mesh", type=Path, required=True)
+    sp.add_argument("--mesh", type=Path, help="the case's mesh (FE solver only)")
     sp.add_argument(
         "--fields", type=Path, help="folder for VTU fields (default: OUT/../../fields/CASE)"
     )

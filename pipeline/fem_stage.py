@@ -94,15 +94,21 @@ def _is_vtu_depth(cfg, depth: float) -> bool:
     return any(abs(depth - d) < 1e-9 for d in cfg.fem.vtu_depths)
 
 
-def sweep(cfg, case, mesh_path: Path, forces_dir: Path, fields_dir: Path) -> list[dict]:
-    """Solve every depth of ``cfg.sweep.depths`` on one mesh (warm starts) and write the loads.
+def sweep(cfg, case, mesh_path: Path | None, forces_dir: Path, fields_dir: Path) -> list[dict]:
+    """Solve every depth of ``cfg.sweep.depths`` and write the loads, with the solver of
+    ``cfg.fem.solver``: "fe" on one mesh (warm starts), "wire" (:mod:`fem.wire`, no mesh:
+    ``mesh_path`` is ignored, no fields are written).
 
-    Writes ``forces_dir/L{depth:03d}.csv`` per depth and, for the depths in
+    Writes ``forces_dir/L{depth:03d}.csv`` per depth and, for the FE and the depths in
     ``cfg.fem.vtu_depths``, ``fields_dir/L{depth:03d}.vtu`` (B, H, M in the steel and in
     the air farther than ``cfg.fem.vtu_radius`` from it). Returns one info dict per depth.
     """
     needle = needle_arc(cfg, case)
     _validate(cfg, cfg.magnets, needle)
+    if cfg.fem.solver == "wire":
+        return _wire_sweep(cfg, case, needle, forces_dir)
+    if mesh_path is None:
+        raise ValueError("mesh: the FE solver needs a mesh (--mesh)")
     study = NeedleStudy(mesh_path, tuple(cfg.magnets), needle, cfg.fem)
     out = []
     bar = _progress(len(needle.cuts), f"FE d={case.diameter * 1e3:.2f} mm")
@@ -127,6 +133,21 @@ def sweep(cfg, case, mesh_path: Path, forces_dir: Path, fields_dir: Path) -> lis
     return out
 
 
+def _wire_sweep(cfg, case, needle, forces_dir: Path) -> list[dict]:
+    from fem import wire
+
+    state = wire.prepare(tuple(cfg.magnets), needle, cfg.fem)
+    out = []
+    for depth in needle.cuts:
+        t0 = time.perf_counter()
+        res = wire.solve_depth(None, needle, float(depth), cfg.fem, state=state)
+        write_csv(Path(forces_dir) / f"{paths.depth_tag(depth)}.csv", COLUMNS, res.rows())
+        out.append(dict(res.info, seconds=time.perf_counter() - t0))
+    if out:
+        out[0]["setup_seconds"] = state.setup_seconds
+    return out
+
+
 def air_check_load(cfg, out_csv: Path) -> dict:
     """The §3.3 in-air check: the wire of ``cfg.air_check`` bent toward the magnet(s), placed
     ``magnet_offset`` from the needle line; solve and write q(s) like a sweep file.
@@ -140,6 +161,14 @@ def air_check_load(cfg, out_csv: Path) -> dict:
     radius = arc_radius(ac.length, ac.deflection, "air_check.deflection_mm")
     needle = NeedleArc(ac.diameter, radius, 1, (ac.length,))
     _validate(cfg, magnets, needle)
+    if cfg.fem.solver == "wire":
+        from fem import wire
+
+        res = wire.solve_depth(magnets, needle, ac.length, cfg.fem)
+        write_csv(out_csv, COLUMNS, res.rows())
+        info = dict(res.info, arc_radius_m=radius)
+        info["magnet_shift_y_m"] = float(magnets[0].centre[1] - cfg.magnets[0].centre[1])
+        return {k: v for k, v in info.items() if not isinstance(v, list | np.ndarray)}
     with tempfile.TemporaryDirectory(prefix="fem-air-") as tmp:
         mesh_path = Path(tmp) / "air_check.msh"
         minfo = mesh_geometry(magnets, needle, cfg.fem, mesh_path)

@@ -1,0 +1,550 @@
+"""Thin-wire magnetostatics of the needle: a 1-D integral equation along its centre line.
+
+The needle is a wire (length/diameter 150–400), so its magnetisation can be found without
+a 3-D mesh of air. SI units for all inputs and outputs.
+
+**Unknowns.** The centre line [0, L] is cut into segments (short at the two ends, where
+the magnetisation changes fastest, growing to ``fem.wire_max_segment``; every load bin
+edge is a segment end). Each segment i carries a uniform magnetisation M_i in its own
+frame (tangent t, in-plane normal n, binormal b = t × n).
+
+**Self-field.** Axial: a segment's axial magnetisation M_t puts the charges ∓A·M_t on its
+two end discs (A = πd²/4), so node k between segments k−1 and k carries
+Q_k = A (M_{t,k−1} − M_{t,k}) (the line charge −A dM_t/ds of the continuum, plus the end
+charges ±A·M_t at the base and the tip). The axial field averaged along segment i is
+minus the difference of the charges' potential between its ends (exact along any curve);
+the potential of a uniformly charged disc of radius a on its axis,
+φ = (σ/2)(√(r² + a²) − r), is taken at the chord distance r between nodes: the exact
+disc for near nodes, a point charge Q/(4πr) for far ones, one formula for both.
+Transverse: the demagnetising factor of a long cylinder, N⊥ = 1/2, i.e. the internal
+transverse field is H⊥,ext − M⊥/2.
+
+**Material and solve.** M = M(|h|) ĥ with the internal field h and the needle's B–H law
+(``material.magnetisation(|h|) -> (M, χ, χ_d)``, the FE's own object). Newton on
+F(M) = M − M(h(M)) with the differential tensor χI + (χ_d − χ)ĥĥᵀ; the transverse unknowns
+are eliminated per segment, leaving a dense N×N system in M_t; backtracking on max|F|.
+Converged when max|F| ≤ ``fem.wire_newton_rtol`` × max|M|; otherwise
+:class:`WireNewtonError` names the depth.
+
+**Loads.** Kelvin force μ0 A ∫(M·∇)H_ext ds and couple μ0 A ∫ M × H_ext ds per segment with
+the magnets' free-space field H_ext (:func:`fem.sources.magnet_source`, recoil
+permeability included; the needle's self-field exerts no net force or couple); then
+exactly the FE's binning and q_eq = q − dm/ds (:mod:`fem.loads`). Second estimate
+(the ``q_eggshell`` column, see :func:`pole_load`): the charge (pole) form, force
+μ0 Q_k H_ext on every node charge, plus the transverse magnetisation's Kelvin force and
+couple (its side-surface charges give exactly those to first order in a).
+
+**Validity.** The method cannot see a magnet close to the needle (the field would vary
+across the section, and the magnet's own response to the needle is ignored beyond its
+recoil permeability): a centre line nearer than ``fem.wire_min_clearance_diameters``
+(3) diameters to a magnet is refused with :class:`WireError`, and so is a centre line
+bent more sharply than :data:`MIN_BEND_RADIUS_DIAMETERS` diameters.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import time
+
+import numpy as np
+from scipy.constants import mu_0
+from scipy.interpolate import CubicSpline
+from scipy.linalg import lu_factor, lu_solve
+from scipy.special import j1
+
+from fem.loads import bin_loads, equivalent_load, section_shear_moment
+from fem.magnetostatics import NewtonError
+from fem.materials import needle_material
+from fem.settings import FemSettings
+from fem.sources import magnet_source
+from fem.study import DepthResult
+
+__all__ = [
+    "MIN_BEND_RADIUS_DIAMETERS",
+    "WireError",
+    "WireNewtonError",
+    "WireSolution",
+    "WireState",
+    "check_wire",
+    "pole_load",
+    "prepare",
+    "segment_nodes",
+    "solve_depth",
+    "solve_wire",
+    "sweep",
+]
+
+#: Smallest radius of curvature of the centre line, in needle diameters, that the
+#: locally-straight discs and the long-cylinder transverse factor can represent.
+MIN_BEND_RADIUS_DIAMETERS = 10.0
+#: Section-moment stations for the comparison of the two load estimates.
+N_STATIONS = 10
+
+
+class WireError(ValueError):
+    """A geometry or input the thin-wire method cannot represent (one line)."""
+
+
+class WireNewtonError(NewtonError):
+    """The thin-wire Newton solve did not converge (the message names the depth)."""
+
+
+# ------------------------------------------------------------------ geometry ---
+
+
+def _centre_line_samples(needle, length: float) -> tuple[np.ndarray, np.ndarray]:
+    n = max(2, int(math.ceil(length / (needle.diameter / 4))) + 1)
+    s = np.linspace(0.0, length, n)
+    return s, needle.points(s)
+
+
+def check_wire(magnets, needle, length: float, fem: FemSettings) -> float:
+    """Refuse a layout the method cannot represent; return the clearance (m).
+
+    Raises :class:`WireError` (one line naming the config key) when the centre line over
+    [0, ``length``] comes nearer to a magnet than ``fem.wire_min_clearance_diameters``
+    needle diameters (inside or touching included), or bends more sharply than
+    :data:`MIN_BEND_RADIUS_DIAMETERS` diameters.
+    """
+    s, pts = _centre_line_samples(needle, length)
+    d = needle.diameter
+    clearance = math.inf
+    for i, m in enumerate(magnets):
+        dist = m.distance_to(pts)
+        k = int(np.argmin(dist))
+        clearance = min(clearance, float(dist[k]))
+        if dist[k] < fem.wire_min_clearance_diameters * d:
+            where = "inside or touching" if dist[k] <= d / 2 else f"{dist[k] * 1e3:.3g} mm from"
+            raise WireError(
+                f"magnets[{i}]: the needle's centre line is {where} the magnet at "
+                f"s = {s[k] * 1e3:.1f} mm; the wire solver needs "
+                f"fem.wire_min_clearance_diameters = {fem.wire_min_clearance_diameters:g} "
+                f"diameters ({fem.wire_min_clearance_diameters * d * 1e3:.3g} mm): "
+                "use solver = \"fe\""
+            )
+    t = needle.tangent(s)
+    turn = np.arccos(np.clip(np.einsum("ki,ki->k", t[1:], t[:-1]), -1.0, 1.0))
+    # Turning angle over a window of several samples, so a polyline's kinks count as bends.
+    w = max(1, int(round(2 * d / (s[1] - s[0]))))
+    ang = np.convolve(turn, np.ones(w), mode="valid")
+    if ang.size and np.max(ang) > 0:
+        radius = w * (s[1] - s[0]) / np.max(ang)
+        if radius < MIN_BEND_RADIUS_DIAMETERS * d:
+            raise WireError(
+                f"centre_line: bends with a radius of {radius * 1e3:.3g} mm, below "
+                f"{MIN_BEND_RADIUS_DIAMETERS:g} diameters: the wire solver cannot represent it"
+            )
+    return clearance
+
+
+def segment_nodes(length: float, bin_width: float, diameter: float, fem: FemSettings):
+    """Segment ends (m, (N+1,)) over [0, length]: every load bin's edges, and within each bin
+    segments of about h(s) = min(h_max, h_end + g·(distance to the nearer end)), with
+    h_end = ``wire_end_segment_diameters``·d, g = ``wire_segment_growth``."""
+    nb = max(1, int(round(length / bin_width)))
+    edges = np.linspace(0.0, length, nb + 1)
+    h_end = fem.wire_end_segment_diameters * diameter
+    h_max = max(fem.wire_max_segment, h_end)
+    u = np.linspace(0.0, length, max(2001, 20 * nb + 1))
+    h = np.minimum(h_max, h_end + fem.wire_segment_growth * np.minimum(u, length - u))
+    dens = 1.0 / h
+    count = np.concatenate([[0.0], np.cumsum(0.5 * (dens[1:] + dens[:-1]) * np.diff(u))])
+    ce = np.interp(edges, u, count)
+    nodes = [np.zeros(1)]
+    for k in range(nb):
+        m = max(1, int(math.ceil(ce[k + 1] - ce[k] - 1e-9)))
+        nodes.append(np.interp(np.linspace(ce[k], ce[k + 1], m + 1)[1:], count, u))
+    out = np.concatenate(nodes)
+    out[-1] = length
+    return out
+
+
+# -------------------------------------------------------------- source field ---
+
+
+@dataclasses.dataclass(frozen=True)
+class FieldTable:
+    """H (A/m) and ∇H (A/m², ``[.., i, j] = ∂H_i/∂x_j``) of the sources along the centre
+    line, tabulated exactly and interpolated by a cubic spline in arc length."""
+
+    spline: CubicSpline
+
+    @classmethod
+    def build(cls, field, needle, length: float, spacing: float) -> FieldTable:
+        n = max(4, int(math.ceil(length / spacing)) + 1)
+        s = np.linspace(0.0, length, n)
+        H, g = field.field_and_gradient(needle.points(s))
+        return cls(CubicSpline(s, np.concatenate([H, g.reshape(n, 9)], axis=1), axis=0))
+
+    def at(self, s) -> tuple[np.ndarray, np.ndarray]:
+        v = self.spline(np.atleast_1d(s))
+        return v[:, :3], v[:, 3:].reshape(-1, 3, 3)
+
+
+@dataclasses.dataclass(frozen=True)
+class WireState:
+    """What serves every depth of one needle: the source table, the material, settings."""
+
+    needle: object
+    fem: FemSettings
+    material: object
+    table: FieldTable
+    clearance: float
+    setup_seconds: float
+
+
+def prepare(magnets, needle, fem: FemSettings, material=None, field=None) -> WireState:
+    """Check the layout and tabulate the source field along the whole needle.
+
+    field : optional object with ``field_and_gradient(points (n, 3)) -> (H, ∇H)`` used
+        instead of the magnets' (tests: uniform or linear fields); ``magnets`` may then
+        be empty.
+    """
+    t0 = time.perf_counter()
+    length = needle.length
+    clearance = check_wire(tuple(magnets), needle, length, fem)
+    if material is None:
+        material = needle_material(fem.bh_curve, fem.linear_mur)
+    if field is None:
+        field = magnet_source(tuple(magnets), tuple(fem.source_cells))
+    # Resolve the field's own length scale (the distance to the nearest magnet).
+    spacing = min(fem.wire_table_spacing, clearance / 8) if math.isfinite(clearance) else (
+        fem.wire_table_spacing
+    )
+    table = FieldTable.build(field, needle, length, spacing)
+    return WireState(needle, fem, material, table, clearance, time.perf_counter() - t0)
+
+
+# -------------------------------------------------------------------- solver ---
+
+
+@dataclasses.dataclass(frozen=True)
+class WireSolution:
+    """Magnetisation of the wire at one depth (SI).
+
+    nodes : (N+1,) segment ends, m. M_local : (N, 3) A/m in each segment's (t, n, b) frame.
+    frame : (N, 3, 3) rows t, n, b. charges : (N+1,) node charges Q_k, A·m.
+    """
+
+    depth: float
+    nodes: np.ndarray
+    M_local: np.ndarray
+    frame: np.ndarray
+    charges: np.ndarray
+    iterations: int
+    residual: float
+    seconds: float
+
+    @property
+    def M(self) -> np.ndarray:
+        """Magnetisation (N, 3) A/m in global coordinates."""
+        return np.einsum("ka,kai->ki", self.M_local, self.frame)
+
+
+def _gauss(nodes: np.ndarray):
+    """Two Gauss points per segment: (s (N, 2), weights (N, 2) summing to the lengths)."""
+    mid, half = 0.5 * (nodes[1:] + nodes[:-1]), 0.5 * np.diff(nodes)
+    g = 1.0 / math.sqrt(3.0)
+    return np.stack([mid - g * half, mid + g * half], axis=1), np.stack([half, half], axis=1)
+
+
+#: Beyond this distance (in radii) the mean disc potential is its asymptotic series.
+_ZETA_FAR = 30.0
+
+
+@functools.cache
+def _mean_disc_potential_table() -> CubicSpline:
+    """φ(ζ) = ∫₀^∞ (J1(x)/x)² e^{−xζ} dx on ζ ∈ [0, 30] (Gauss–Legendre per half period
+    of J1 up to x = 128π, and the mean tail); error ~1e-9 of φ(0) = 4/(3π)."""
+    g, w = np.polynomial.legendre.leggauss(24)
+    k = np.arange(128)[:, None]
+    x = ((k + 0.5 + 0.5 * g[None]) * np.pi).ravel()
+    wx = np.tile(w * np.pi / 2, 128) * (j1(x) / x) ** 2
+    x_end = 128 * np.pi
+    zeta = np.concatenate([[0.0], np.geomspace(1e-4, _ZETA_FAR, 400)])
+    phi = np.exp(-np.outer(zeta, x)) @ wx + np.exp(-x_end * zeta) / (2 * np.pi * x_end**2)
+    return CubicSpline(zeta, phi)
+
+
+def disc_potential(r: np.ndarray, a: float, kind: str = "section_mean") -> np.ndarray:
+    """Potential (m, per unit surface charge) of a uniformly charged disc of radius ``a`` (m)
+    at distance ``r`` (m) along its axis.
+
+    kind "on_axis": on the axis, ½(√(r² + a²) − r). "section_mean": averaged over the coaxial
+    disc of the same radius (the needle's cross-section), a·φ(r/a) with
+    φ(ζ) = ∫₀^∞ (J1(x)/x)² e^{−xζ} dx (φ(0) = 4/(3π)); far away both are the point charge
+    a²/(4r).
+    """
+    r = np.asarray(r, float)
+    if kind == "on_axis":
+        return 0.5 * (np.sqrt(r * r + a * a) - r)
+    zeta = r / a
+    near = zeta <= _ZETA_FAR
+    out = np.empty_like(zeta)
+    out[near] = _mean_disc_potential_table()(zeta[near])
+    zf = zeta[~near]
+    out[~near] = 1 / (4 * zf) - 1 / (8 * zf**3) + 5 / (32 * zf**5)
+    return a * out
+
+
+def _self_field_matrix(needle, nodes: np.ndarray, kind: str) -> np.ndarray:
+    """D (N, N): mean axial field in segment i per unit axial magnetisation of segment j.
+
+    D = −diag(1/h) Δᵀ P Δ with P_kl the potential (:func:`disc_potential`) of a disc of
+    unit surface charge at node l, at the chord distance r_kl to node k, Δ the
+    node-to-segment difference (segment j: −1 at node j, +1 at node j+1). With
+    "section_mean" it is the exact volume mean for a straight needle.
+    """
+    a = needle.diameter / 2
+    c = needle.points(nodes)
+    r = np.linalg.norm(c[:, None, :] - c[None, :, :], axis=2)
+    P = disc_potential(r.ravel(), a, kind).reshape(r.shape)
+    dP = np.diff(P, axis=0)  # (N, N+1): rows are Δᵀ P
+    return -np.diff(dP, axis=1) / np.diff(nodes)[:, None]
+
+
+def _frames(needle, nodes: np.ndarray) -> np.ndarray:
+    mid = 0.5 * (nodes[1:] + nodes[:-1])
+    t = needle.tangent(mid)
+    n = needle.normal(mid)
+    n = n - np.einsum("ki,ki->k", n, t)[:, None] * t
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    return np.stack([t, n, np.cross(t, n)], axis=1)
+
+
+def solve_wire(state: WireState, depth: float) -> WireSolution:
+    """Magnetisation of the first ``depth`` (m) of the needle (see the module doc)."""
+    t0 = time.perf_counter()
+    needle, fem, mat = state.needle, state.fem, state.material
+    if not 0 < depth <= needle.length * (1 + 1e-12):
+        raise WireError(
+            f"depth = {depth * 1e3:g} mm: must lie in (0, {needle.length * 1e3:g}] mm"
+        )
+    nodes = segment_nodes(depth, fem.bin_width, needle.diameter, fem)
+    frame = _frames(needle, nodes)
+    D = _self_field_matrix(needle, nodes, fem.wire_self_field)
+    sg, wg = _gauss(nodes)
+    H, _ = state.table.at(sg.ravel())
+    H_mean = np.einsum("kg,kgi->ki", wg, H.reshape(len(sg), 2, 3)) / wg.sum(axis=1)[:, None]
+    H_loc = np.einsum("kai,ki->ka", frame, H_mean)  # (N, 3) in (t, n, b)
+    N = len(H_loc)
+    eye3 = np.eye(3)
+
+    def internal(M):
+        h = H_loc.copy()
+        h[:, 0] += D @ M[:, 0]
+        h[:, 1:] -= 0.5 * M[:, 1:]
+        return h
+
+    def law(h):
+        hm = np.linalg.norm(h, axis=1)
+        m, chi, chid = mat.magnetisation(hm)
+        u = h / np.where(hm > 0, hm, 1.0)[:, None]
+        return m[:, None] * u, chi, chid, u
+
+    M = np.zeros((N, 3))
+    Mt, chi, chid, u = law(internal(M))
+    F = M - Mt
+    scale = max(float(np.max(np.abs(Mt))), 1e-30)
+    res = float(np.max(np.abs(F))) / scale
+    it = 0
+    while res > fem.wire_newton_rtol:
+        if it >= fem.wire_max_iter:
+            raise WireNewtonError(
+                f"wire solver: Newton did not converge at depth {depth * 1e3:g} mm in "
+                f"{fem.wire_max_iter} iterations (residual {res:.2e}, "
+                f"wire_newton_rtol {fem.wire_newton_rtol:g}); raise fem.wire_max_iter"
+            )
+        it += 1
+        # Jacobian I − A ∂h/∂M with A = χI + (χ_d − χ)ûûᵀ; eliminate the transverse parts.
+        A = chi[:, None, None] * eye3 + (chid - chi)[:, None, None] * np.einsum(
+            "ki,kj->kij", u, u
+        )
+        r = -F
+        T = np.eye(2) + 0.5 * A[:, 1:, 1:]
+        Tinv = np.linalg.inv(T)
+        b = 0.5 * A[:, 0, 1:]
+        c = A[:, 1:, 0]
+        bT = np.einsum("ka,kab->kb", b, Tinv)
+        alpha = A[:, 0, 0] - np.einsum("ka,ka->k", bT, c)
+        S = np.eye(N) - alpha[:, None] * D
+        rhs = r[:, 0] - np.einsum("ka,ka->k", bT, r[:, 1:])
+        x1 = lu_solve(lu_factor(S, check_finite=False), rhs)
+        Dx = D @ x1
+        x23 = np.einsum("kab,kb->ka", Tinv, r[:, 1:] + c * Dx[:, None])
+        dM = np.concatenate([x1[:, None], x23], axis=1)
+        step = 1.0
+        while True:
+            M_try = M + step * dM
+            Mt_try, chi_t, chid_t, u_t = law(internal(M_try))
+            F_try = M_try - Mt_try
+            res_try = float(np.max(np.abs(F_try))) / scale
+            if res_try < res or step < 1e-3:
+                break
+            step *= 0.5
+        M, Mt, chi, chid, u, F, res = M_try, Mt_try, chi_t, chid_t, u_t, F_try, res_try
+        scale = max(float(np.max(np.abs(Mt))), 1e-30)
+        res = float(np.max(np.abs(F))) / scale
+    Mt_axial = M[:, 0]
+    area = math.pi * needle.diameter**2 / 4
+    charges = area * (np.concatenate([[0.0], Mt_axial]) - np.concatenate([Mt_axial, [0.0]]))
+    return WireSolution(
+        depth=float(depth),
+        nodes=nodes,
+        M_local=M,
+        frame=frame,
+        charges=charges,
+        iterations=it,
+        residual=res,
+        seconds=time.perf_counter() - t0,
+    )
+
+
+# --------------------------------------------------------------------- loads ---
+
+
+def _segment_loads(state: WireState, sol: WireSolution, M_local: np.ndarray):
+    """Kelvin force (N, 3) N and couple (N, 3) N·m of each segment for magnetisation
+    ``M_local`` (N, 3) in the segments' frames (2-point Gauss along each segment)."""
+    area = math.pi * state.needle.diameter**2 / 4
+    sg, wg = _gauss(sol.nodes)
+    H, G = state.table.at(sg.ravel())
+    H = H.reshape(len(sg), 2, 3)
+    G = G.reshape(len(sg), 2, 3, 3)
+    M = np.einsum("ka,kai->ki", M_local, sol.frame)
+    f = mu_0 * area * np.einsum("kg,kgij,kj->ki", wg, G, M)
+    tau = mu_0 * area * np.cross(M, np.einsum("kg,kgi->ki", wg, H))
+    return f, tau
+
+
+def kelvin_load(state: WireState, sol: WireSolution):
+    """Binned Kelvin + couple load (:class:`fem.loads.BeamLoad`) of one solution."""
+    nd = state.needle
+    f, tau = _segment_loads(state, sol, sol.M_local)
+    mid = 0.5 * (sol.nodes[1:] + sol.nodes[:-1])
+    fn = np.einsum("ki,ki->k", f, nd.normal(mid))
+    return bin_loads(mid, fn, tau[:, 2], sol.depth, state.fem.bin_width)
+
+
+def pole_load(state: WireState, sol: WireSolution):
+    """Binned charge-form load (:class:`fem.loads.BeamLoad`), independent of the Kelvin form
+    for the axial magnetisation: force μ0 Q H_ext on the end charges Q = ∓A·M_t of every
+    segment (the needle's own tip charge as the tip point load), plus the Kelvin force and
+    couple of the transverse magnetisation alone (what its side-surface charges exert, to
+    first order in the radius). For axial magnetisation it is statically equivalent to
+    Kelvin + couple.
+
+    Each segment's two charges are projected on that segment's own normal (a node charge
+    split between two segments: the pipeline's straight-beam statics drops the moment of
+    axial forces, and projecting the large axial end-charge forces on the node's rotated
+    normal would add a spurious 2–6 % to the base moment of the default arc). They are
+    binned with the segment, their lever within the bin kept as a couple.
+    """
+    nd, fem = state.needle, state.fem
+    area = math.pi * nd.diameter**2 / 4
+    M_perp = sol.M_local.copy()
+    M_perp[:, 0] = 0.0
+    f, tau = _segment_loads(state, sol, M_perp)
+    a, b = sol.nodes[:-1], sol.nodes[1:]
+    mid = 0.5 * (a + b)
+    n_seg = sol.frame[:, 1]
+    H_nodes, _ = state.table.at(sol.nodes)
+    Q = area * sol.M_local[:, 0]
+    fa = -mu_0 * Q * np.einsum("ki,ki->k", H_nodes[:-1], n_seg)
+    fb = mu_0 * Q * np.einsum("ki,ki->k", H_nodes[1:], n_seg)
+    nb = max(1, int(round(sol.depth / fem.bin_width)))
+    width = sol.depth / nb
+    centre = (np.clip((mid / width).astype(int), 0, nb - 1) + 0.5) * width
+    tip = np.zeros(len(mid), bool)
+    tip[-1] = True
+    lever_b = np.where(tip, 0.0, (b - centre) * fb)  # the tip charge is the tip point load
+    s_pts = np.concatenate([mid, mid, mid])
+    fn = np.concatenate([fa, np.where(tip, 0.0, fb), np.einsum("ki,ki->k", f, n_seg)])
+    cz = np.concatenate([(a - centre) * fa, lever_b, tau[:, 2]])
+    load = bin_loads(s_pts, fn, cz, sol.depth, fem.bin_width)
+    return dataclasses.replace(load, tip=float(fb[-1]))
+
+
+def depth_result(state: WireState, sol: WireSolution) -> DepthResult:
+    """The FE-layout result (:class:`fem.study.DepthResult`) of one wire solution."""
+    depth = sol.depth
+    kel = kelvin_load(state, sol)
+    q_dist, tip = equivalent_load(kel)
+    pole = pole_load(state, sol)
+    q_pole, tip_pole = equivalent_load(pole)
+    s, ds = kel.s, kel.ds
+    cuts = np.linspace(0.0, depth, N_STATIONS + 1)[:-1]
+    Vk, Mk = section_shear_moment(s, q_dist, ds, tip, depth, cuts)
+    Vp, Mp = section_shear_moment(s, q_pole, ds, tip_pole, depth, cuts)
+    scale_V = max(np.max(np.abs(Vk)), 1e-300)
+    scale_M = max(np.max(np.abs(Mk)), 1e-300)
+    f, _ = _segment_loads(state, sol, sol.M_local)
+    info = {
+        "solver": "wire",
+        "depth_mm": depth * 1e3,
+        "newton_iterations": sol.iterations,
+        "newton_residual": sol.residual,
+        "solve_seconds": sol.seconds,
+        "segments": len(sol.M_local),
+        "unknowns": 3 * len(sol.M_local),
+        "clearance_mm": state.clearance * 1e3,
+        "total_force_N": float(np.sum(q_dist) * ds + tip),
+        "total_force_eggshell_N": float(np.sum(q_pole) * ds + tip_pole),
+        "base_moment_Nm": float(Mk[0]),
+        "base_moment_eggshell_Nm": float(Mp[0]),
+        "kelvin_force_xyz_N": [float(v) for v in f.sum(axis=0)],
+        "tip_point_N": tip,
+        "max_shear_diff_rel": float(np.max(np.abs(Vk - Vp)) / scale_V),
+        "max_moment_diff_rel": float(np.max(np.abs(Mk - Mp)) / scale_M),
+        "mean_M_A_per_m": float(
+            np.sum(np.linalg.norm(sol.M_local, axis=1) * np.diff(sol.nodes)) / depth
+        ),
+    }
+    return DepthResult(
+        depth=depth,
+        s=s,
+        ds=ds,
+        q=q_dist,
+        q_distributed=q_dist,
+        tip_point=tip,
+        q_kelvin_raw=kel.q,
+        m_kelvin=kel.m,
+        q_eggshell=q_pole,
+        eggshell_tip_point=tip_pole,
+        info=info,
+    )
+
+
+# ----------------------------------------------------------------------- API ---
+
+
+def solve_depth(magnets, needle, depth: float, fem: FemSettings, material=None, state=None):
+    """Loads on the first ``depth`` (m) of ``needle`` (:class:`fem.NeedleArc` or
+    :class:`fem.NeedlePolyline`) from ``magnets``: a :class:`fem.study.DepthResult` in the FE
+    layout (``q_eggshell`` holds the charge-form estimate, :func:`pole_load`).
+
+    state : a :class:`WireState` from :func:`prepare` to reuse across depths (it then
+        replaces ``magnets``, ``fem`` and ``material``). Raises :class:`WireError` for a
+        layout the method cannot represent, :class:`WireNewtonError` (a
+        ``fem.magnetostatics.NewtonError``) when Newton fails.
+    """
+    if not 0 < depth <= needle.length * (1 + 1e-12):
+        raise WireError(
+            f"depth = {depth * 1e3:g} mm: must lie in (0, {needle.length * 1e3:g}] mm"
+        )
+    if state is None:
+        state = prepare(magnets, needle, fem, material)
+    elif state.needle is not needle and state.needle != needle:
+        raise WireError("state: prepared for another needle")
+    return depth_result(state, solve_wire(state, depth))
+
+
+def sweep(magnets, needle, fem: FemSettings, material=None) -> list[DepthResult]:
+    """:func:`solve_depth` at every depth of ``needle.cuts`` (one source table for all)."""
+    state = prepare(magnets, needle, fem, material)
+    out = [solve_depth(magnets, needle, float(d), fem, state=state) for d in needle.cuts]
+    if out:
+        out[0].info["setup_seconds"] = state.setup_seconds
+    return out
