@@ -4,7 +4,7 @@
 #   make test                   the fast test suite
 #   make smoke                  a coarse two-depth end-to-end run into results/smoke/
 #   CONFIG=configs/x.toml make  another study into results/<name>/
-#   make bench                  FE and needle-model benchmarks
+#   make bench                  FE, needle-model and FE-vs-wire benchmarks
 #   make tissue                 tissue characterisation on the synthetic records
 #
 # Every output is a real file target; stage stamps (build/<config>/*.json) change
@@ -34,7 +34,7 @@ export MKL_NUM_THREADS := 1
 export MPLBACKEND := Agg
 export PYTHONHASHSEED := 0
 
-.PHONY: reproduce all test smoke lint bench bench-fem bench-needle tissue clean distclean venv help
+.PHONY: reproduce all test smoke lint bench bench-fem bench-needle bench-wire tissue clean distclean venv help
 
 help:
 	@sed -n '2,10p' Makefile
@@ -56,13 +56,17 @@ lint: $(INSTALLED)
 smoke:
 	$(MAKE) CONFIG=configs/smoke.toml reproduce
 
-bench: bench-fem bench-needle
+bench: bench-fem bench-needle bench-wire
 
 bench-fem: $(INSTALLED)
 	$(PY) bench/bench_fem.py
 
 bench-needle: $(INSTALLED)
 	$(PY) bench/bench_needle.py
+
+# Both solvers side by side on the default case: results/bench/fe_vs_wire.json.
+bench-wire: $(INSTALLED)
+	$(PY) bench/bench_wire.py
 
 TISSUE_OUT := results/tissue
 TISSUE_CODE := $(wildcard tissue/*.py) pipeline/tissue_cli.py
@@ -82,7 +86,7 @@ distclean: clean
 
 # ------------------------------------------------------------ the study ---
 # Goals that need the study graph read the config (through targets.mk).
-STUDY_GOALS := $(filter-out test lint smoke bench bench-fem bench-needle tissue clean distclean venv help,$(or $(MAKECMDGOALS),reproduce))
+STUDY_GOALS := $(filter-out test lint smoke bench bench-fem bench-needle bench-wire tissue clean distclean venv help,$(or $(MAKECMDGOALS),reproduce))
 
 ifneq ($(STUDY_GOALS),)
 TARGETS_MK := build/$(STEM)/targets.mk
@@ -106,8 +110,14 @@ $(MESHDIR)/%.msh: $(STAMPS)/fem-%.json $(FEM_CODE) | $(INSTALLED)
 	$(RUN) mesh --config $(CONFIG) --case $* --out $@
 
 # The sweep writes one table per depth (each atomically) and manifest.json last.
+# The thin-wire solver ([fem] solver = "wire") needs no mesh.
+ifeq ($(SOLVER),wire)
+$(OUT)/forces/%/manifest.json: $(STAMPS)/fem-%.json $(FEM_CODE)
+	$(RUN) sweep --config $(CONFIG) --case $* --out $(@D)
+else
 $(OUT)/forces/%/manifest.json: $(MESHDIR)/%.msh $(STAMPS)/fem-%.json $(FEM_CODE)
 	$(RUN) sweep --config $(CONFIG) --case $* --mesh $< --out $(@D)
+endif
 
 $(OUT)/loads/%.csv: $(OUT)/forces/%/manifest.json $(STAMPS)/loads.json pipeline/reduce.py
 	$(RUN) loads --config $(CONFIG) --forces $(<D) --out $@

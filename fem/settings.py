@@ -162,8 +162,10 @@ class FemSettings:
     thin-wire integral solver, no mesh): segments of ``wire_end_segment_diameters``
     diameters at the needle's ends growing at ``wire_segment_growth`` up to
     ``wire_max_segment``; the axial self-field of the disc charges averaged over the
-    cross-section (``wire_self_field = "section_mean"``) or taken on the axis; the source
-    field tabulated every ``wire_table_spacing`` along the needle; a needle nearer than
+    cross-section (``wire_self_field = "section_mean"``) or taken on the axis; transverse
+    demagnetising factor 1/2 (``wire_transverse = "long_cylinder"``) or falling to 1/4 at
+    the end faces ("end_corrected"); the source field tabulated every
+    ``wire_table_spacing`` along the needle; a needle nearer than
     ``wire_min_clearance_diameters`` diameters to a magnet is refused; Newton to a
     residual of ``wire_newton_rtol`` (of the largest |M|) within ``wire_max_iter``
     steps. See docs/fem-verification.md.
@@ -209,10 +211,13 @@ class FemSettings:
         default=0.5e-3, metadata={"unit": "mm", "gt": 0.0, "le": 0.01}
     )
     wire_table_spacing: float = dataclasses.field(
-        default=0.5e-3, metadata={"unit": "mm", "gt": 0.0, "le": 0.01}
+        default=1e-3, metadata={"unit": "mm", "gt": 0.0, "le": 0.01}
     )
     wire_self_field: str = dataclasses.field(
         default="section_mean", metadata={"choices": ("section_mean", "on_axis")}
+    )
+    wire_transverse: str = dataclasses.field(
+        default="long_cylinder", metadata={"choices": ("long_cylinder", "end_corrected")}
     )
     wire_min_clearance_diameters: float = dataclasses.field(
         default=3.0, metadata={"ge": 1.0, "le": 1000.0}

@@ -17,7 +17,8 @@ the potential of a uniformly charged disc of radius a on its axis,
 φ = (σ/2)(√(r² + a²) − r), is taken at the chord distance r between nodes: the exact
 disc for near nodes, a point charge Q/(4πr) for far ones, one formula for both.
 Transverse: the demagnetising factor of a long cylinder, N⊥ = 1/2, i.e. the internal
-transverse field is H⊥,ext − M⊥/2.
+transverse field is H⊥,ext − M⊥/2 (or, ``fem.wire_transverse = "end_corrected"``, a factor
+falling to 1/4 at the end faces: :func:`transverse_factor`).
 
 **Material and solve.** M = M(|h|) ĥ with the internal field h and the needle's B–H law
 (``material.magnetisation(|h|) -> (M, χ, χ_d)``, the FE's own object). Newton on
@@ -183,6 +184,13 @@ class FieldTable:
         return v[:, :3], v[:, 3:].reshape(-1, 3, 3)
 
 
+@functools.lru_cache(maxsize=8)
+def _magnet_source(magnets: tuple, cells: tuple):
+    """:func:`fem.sources.magnet_source`, kept for the next needle of the same magnets
+    (coupled and study runs re-solve new centre lines in the same field)."""
+    return magnet_source(magnets, cells)
+
+
 @dataclasses.dataclass(frozen=True)
 class WireState:
     """What serves every depth of one needle: the source table, the material, settings."""
@@ -208,7 +216,7 @@ def prepare(magnets, needle, fem: FemSettings, material=None, field=None) -> Wir
     if material is None:
         material = needle_material(fem.bh_curve, fem.linear_mur)
     if field is None:
-        field = magnet_source(tuple(magnets), tuple(fem.source_cells))
+        field = _magnet_source(tuple(magnets), tuple(fem.source_cells))
     # Resolve the field's own length scale (the distance to the nearest magnet).
     spacing = min(fem.wire_table_spacing, clearance / 8) if math.isfinite(clearance) else (
         fem.wire_table_spacing
@@ -305,6 +313,23 @@ def _self_field_matrix(needle, nodes: np.ndarray, kind: str) -> np.ndarray:
     return -np.diff(dP, axis=1) / np.diff(nodes)[:, None]
 
 
+def transverse_factor(nodes: np.ndarray, a: float, kind: str = "long_cylinder") -> np.ndarray:
+    """Transverse demagnetising factor (N,) of each segment of a wire of radius ``a`` (m)
+    with segment ends ``nodes`` (m).
+
+    kind "long_cylinder": 1/2 everywhere. "end_corrected": the side charges of a locally
+    uniform M⊥ on the wire [0, L] only, on the axis and averaged over the segment:
+    N⊥(s) = ¼[g(s) + g(L − s)], g(z) = z/√(a² + z²): 1/2 away from the ends, 1/4 at the
+    end faces.
+    """
+    if kind == "long_cylinder":
+        return np.full(len(nodes) - 1, 0.5)
+    L = nodes[-1]
+    G = np.sqrt(a * a + nodes**2)  # ∫ g(s) ds
+    Gt = np.sqrt(a * a + (L - nodes) ** 2)  # −∫ g(L − s) ds
+    return 0.25 * (np.diff(G) - np.diff(Gt)) / np.diff(nodes)
+
+
 def _frames(needle, nodes: np.ndarray) -> np.ndarray:
     mid = 0.5 * (nodes[1:] + nodes[:-1])
     t = needle.tangent(mid)
@@ -323,6 +348,7 @@ def solve_wire(state: WireState, depth: float) -> WireSolution:
             f"depth = {depth * 1e3:g} mm: must lie in (0, {needle.length * 1e3:g}] mm"
         )
     nodes = segment_nodes(depth, fem.bin_width, needle.diameter, fem)
+    n_perp = transverse_factor(nodes, needle.diameter / 2, fem.wire_transverse)
     frame = _frames(needle, nodes)
     D = _self_field_matrix(needle, nodes, fem.wire_self_field)
     sg, wg = _gauss(nodes)
@@ -335,7 +361,7 @@ def solve_wire(state: WireState, depth: float) -> WireSolution:
     def internal(M):
         h = H_loc.copy()
         h[:, 0] += D @ M[:, 0]
-        h[:, 1:] -= 0.5 * M[:, 1:]
+        h[:, 1:] -= n_perp[:, None] * M[:, 1:]
         return h
 
     def law(h):
@@ -363,9 +389,9 @@ def solve_wire(state: WireState, depth: float) -> WireSolution:
             "ki,kj->kij", u, u
         )
         r = -F
-        T = np.eye(2) + 0.5 * A[:, 1:, 1:]
+        T = np.eye(2) + n_perp[:, None, None] * A[:, 1:, 1:]
         Tinv = np.linalg.inv(T)
-        b = 0.5 * A[:, 0, 1:]
+        b = n_perp[:, None] * A[:, 0, 1:]
         c = A[:, 1:, 0]
         bT = np.einsum("ka,kab->kb", b, Tinv)
         alpha = A[:, 0, 0] - np.einsum("ka,ka->k", bT, c)

@@ -134,6 +134,8 @@ def write_targets(cfg: Config, config_path: Path, out: Path) -> list[str]:
         f"HAS_AIR := {'1' if cfg.air_check is not None else ''}",
         f"HAS_FIG10 := {'1' if cfg.fig10 is not None else ''}",
         f"HAS_CALIBRATION := {'1' if all(c.passive_exp is not None for c in cfg.cases) else ''}",
+        # "wire": the sweep needs no mesh (fem.wire), so make builds none.
+        f"SOLVER := {cfg.fem.solver}",
         "",
     ]
     _write_if_changed(out, "\n".join(lines))

@@ -53,6 +53,30 @@ def _paper():
     return raw, fem, magnets
 
 
+def test_self_field_kernels():
+    a = 0.19e-3
+    r = np.array([0.0, 0.5 * a, 2 * a, 20 * a, 100 * a])
+    mean = wire.disc_potential(r, a)
+    assert mean[0] == pytest.approx(4 * a / (3 * math.pi), rel=1e-8)
+    assert wire.disc_potential(r[:1], a, "on_axis")[0] == pytest.approx(a / 2)
+    # Far away both are a point charge πa²σ/(4πr) (corrections of order (a/r)²).
+    for kind in ("section_mean", "on_axis"):
+        far = wire.disc_potential(r[-2:], a, kind) / (a * a / (4 * r[-2:]))
+        assert far == pytest.approx(1.0, abs=2e-3)
+    # The sheet field σ/2 next to the disc: dφ/dr = −1/2 at r = 0 (the section mean's
+    # curvature grows like log(a/r), hence the 2e-3 at r = 1e-4 a).
+    h = 1e-4 * a
+    slope = (wire.disc_potential(np.array([h]), a) - mean[:1]) / h
+    assert slope[0] == pytest.approx(-0.5, abs=2e-3)
+    # Across the 30-radii switch to the asymptotic series the table is continuous.
+    z = np.array([29.999, 30.001]) * a
+    jump = np.diff(wire.disc_potential(z, a))[0]
+    assert jump == pytest.approx(-0.002 * a / (4 * 30**2), rel=0.05)
+    n = wire.transverse_factor(np.linspace(0, 0.05, 50001), a, "end_corrected")
+    assert n[0] == pytest.approx(0.25, abs=1e-3) and n[25000] == pytest.approx(0.5, rel=1e-4)
+    assert np.all(wire.transverse_factor(np.linspace(0, 0.05, 11), a) == 0.5)
+
+
 def test_saturated_wire_in_axial_field_carries_only_end_charges():
     fem = FemSettings()
     mat = needle_material(fem.bh_curve)
@@ -203,3 +227,16 @@ def test_wire_agrees_with_a_coarse_fe(tmp_path):
     assert M_w[0] == pytest.approx(M_fe[0], rel=0.03)
     assert M_w[0] == pytest.approx(fe[0]["base_moment_Nm"], rel=0.03)
     assert np.max(np.abs(M_w - M_fe)) / np.max(np.abs(M_fe)) < 0.05
+
+
+def test_paper_wire_config_is_the_paper_with_the_wire_solver(tmp_path):
+    from pipeline import stages
+    from pipeline.config import load_config, resolved
+
+    cfg = load_config(CONFIGS / "paper_wire.toml")
+    paper, other = resolved(load_config(CONFIGS / "paper.toml")), resolved(cfg)
+    assert (paper.pop("name"), other.pop("name")) == ("paper", "paper_wire")
+    assert (paper["fem"].pop("solver"), other["fem"].pop("solver")) == ("fe", "wire")
+    assert other == paper
+    stages.write_targets(cfg, CONFIGS / "paper_wire.toml", tmp_path / "targets.mk")
+    assert "SOLVER := wire" in (tmp_path / "targets.mk").read_text().splitlines()
