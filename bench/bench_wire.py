@@ -68,26 +68,29 @@ def run(cfg, case, solver: str, out: Path) -> float:
 
 
 def plot(cfg, out: Path, png: Path) -> None:
+    """q(s) of both solvers at :data:`PLOT_DEPTHS_MM` (first case) and the tip point load
+    of every case against depth."""
     case = cfg.cases[0]
     tag = paths.diameter_tag(case.diameter)
-    fig, (ax, bx) = subplots(1, 2, width=DOUBLE, aspect=0.36)
-    colours = ("tab:blue", "tab:orange", "tab:green")
     swept = [round(d * 1e3, 6) for d in cfg.sweep.depths]
     shown = [d for d in PLOT_DEPTHS_MM if d in swept] or swept[-1:]
-    for depth, c in zip(shown, colours, strict=False):
-        for solver, style in (("fe", "-"), ("wire", "--")):
+    fig, axes = subplots(2, 2, width=DOUBLE, aspect=0.62)
+    panels = list(axes.ravel())
+    for ax, depth in zip(panels, shown, strict=False):
+        for solver, style, label in (("fe", "-", "FE"), ("wire", "--", "wire")):
             f = out / solver / "forces" / tag / f"{paths.depth_tag(depth * 1e-3)}.csv"
             t = read_columns(f, ("s_mm", "q_distributed_N_per_m", "tip_point_N"))
-            label = f"{depth:.0f} mm, {'FE' if solver == 'fe' else 'wire'}"
-            ax.plot(t["s_mm"], t["q_distributed_N_per_m"], style, color=c, label=label)
             tip = t["tip_point_N"][-1] * 1e3
-            ax.plot([depth], [tip], ("o" if solver == "fe" else "x"), color=c)
-    ax.axhline(0, color="k", lw=0.6)
-    ax.set_xlabel("arc length from the needle base $s$ (mm)")
-    ax.set_ylabel("load $q$ (N/m), + toward the magnet")
-    ax.set_title(f"{case.diameter * 1e3:.2f} mm needle (markers: tip point load, mN)")
-    ax.legend(ncols=3, loc="lower left")
+            ax.plot(t["s_mm"], t["q_distributed_N_per_m"], style,
+                    label=f"{label} (tip point load {tip:+.1f} mN)")
+        ax.axhline(0, color="k", lw=0.6)
+        ax.set_title(f"{case.diameter * 1e3:.2f} mm needle at {depth:.0f} mm")
+        ax.set_xlabel("arc length from the needle base $s$ (mm)")
+        ax.set_ylabel("$q$ (N/m), + toward the magnet")
+        ax.legend(loc="upper left")
+    bx = panels[-1]
     depths = np.asarray(cfg.sweep.depths) * 1e3
+    colours = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
     for c, cs in zip(cfg.cases, colours, strict=False):
         tg = paths.diameter_tag(c.diameter)
         for solver, style in (("fe", "o-"), ("wire", "x--")):
@@ -98,9 +101,10 @@ def plot(cfg, out: Path, png: Path) -> None:
             ]
             bx.plot(depths, tips, style, color=cs, label=f"{c.diameter * 1e3:.2f} mm, {solver}")
     bx.axhline(0, color="k", lw=0.6)
+    bx.set_title("tip point load, every diameter")
     bx.set_xlabel("insertion depth (mm)")
     bx.set_ylabel("tip point load (mN)")
-    bx.legend(ncols=2)
+    bx.legend(ncols=2, loc="lower left")
     save(fig, png, pdf=False)
 
 
@@ -108,9 +112,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", type=Path, default=paths.DEFAULT_CONFIG)
     ap.add_argument("--out", type=Path, default=paths.RESULTS / "bench")
+    ap.add_argument("--plot-only", action="store_true", help="redraw from the tables in OUT")
     args = ap.parse_args()
     cfg = load_config(args.config)
     work = args.out / "fe_vs_wire"
+    if args.plot_only:
+        plot(cfg, work, args.out / "fe_vs_wire_q.png")
+        return
     seconds = {"fe": 0.0, "wire": 0.0}
     for case in cfg.cases:
         for solver in ("fe", "wire"):

@@ -240,3 +240,16 @@ def test_paper_wire_config_is_the_paper_with_the_wire_solver(tmp_path):
     assert other == paper
     stages.write_targets(cfg, CONFIGS / "paper_wire.toml", tmp_path / "targets.mk")
     assert "SOLVER := wire" in (tmp_path / "targets.mk").read_text().splitlines()
+
+
+def test_polyline_through_the_arc_gives_the_arc_loads(paper_state):
+    magnets, arc, state = paper_state
+    s = np.linspace(0.0, arc.length, 301)
+    line = NeedlePolyline(D, tuple(map(tuple, arc.points(s))), arc.cuts)
+    for depth in (0.03, 0.09):
+        r_arc = wire.solve_depth(magnets, arc, depth, state.fem, state=state)
+        r_line = wire.solve_depth(magnets, line, depth, state.fem)
+        assert r_line.info["base_moment_Nm"] == pytest.approx(
+            r_arc.info["base_moment_Nm"], rel=5e-3
+        )
+        assert r_line.tip_point == pytest.approx(r_arc.tip_point, rel=1e-2)
