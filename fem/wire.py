@@ -50,17 +50,16 @@ import math
 import time
 
 import numpy as np
-from scipy.constants import mu_0
 from scipy.interpolate import CubicSpline
 from scipy.linalg import lu_factor, lu_solve
-from scipy.special import j1
 
-from fem.loads import bin_loads, equivalent_load, section_shear_moment
 from fem.magnetostatics import NewtonError
 from fem.materials import needle_material
 from fem.settings import FemSettings
 from fem.sources import magnet_source
 from fem.study import DepthResult
+from fem.wire_kernels import disc_potential, self_field_matrix, transverse_factor
+from fem.wire_loads import depth_result, gauss_points, kelvin_load, pole_load
 
 __all__ = [
     "MIN_BEND_RADIUS_DIAMETERS",
@@ -69,19 +68,21 @@ __all__ = [
     "WireSolution",
     "WireState",
     "check_wire",
+    "depth_result",
+    "disc_potential",
+    "kelvin_load",
     "pole_load",
     "prepare",
     "segment_nodes",
     "solve_depth",
     "solve_wire",
     "sweep",
+    "transverse_factor",
 ]
 
 #: Smallest radius of curvature of the centre line, in needle diameters, that the
 #: locally-straight discs and the long-cylinder transverse factor can represent.
 MIN_BEND_RADIUS_DIAMETERS = 10.0
-#: Section-moment stations for the comparison of the two load estimates.
-N_STATIONS = 10
 
 
 class WireError(ValueError):
@@ -250,86 +251,6 @@ class WireSolution:
         """Magnetisation (N, 3) A/m in global coordinates."""
         return np.einsum("ka,kai->ki", self.M_local, self.frame)
 
-
-def _gauss(nodes: np.ndarray):
-    """Two Gauss points per segment: (s (N, 2), weights (N, 2) summing to the lengths)."""
-    mid, half = 0.5 * (nodes[1:] + nodes[:-1]), 0.5 * np.diff(nodes)
-    g = 1.0 / math.sqrt(3.0)
-    return np.stack([mid - g * half, mid + g * half], axis=1), np.stack([half, half], axis=1)
-
-
-#: Beyond this distance (in radii) the mean disc potential is its asymptotic series.
-_ZETA_FAR = 30.0
-
-
-@functools.cache
-def _mean_disc_potential_table() -> CubicSpline:
-    """φ(ζ) = ∫₀^∞ (J1(x)/x)² e^{−xζ} dx on ζ ∈ [0, 30] (Gauss–Legendre per half period
-    of J1 up to x = 128π, and the mean tail); error ~1e-9 of φ(0) = 4/(3π)."""
-    g, w = np.polynomial.legendre.leggauss(24)
-    k = np.arange(128)[:, None]
-    x = ((k + 0.5 + 0.5 * g[None]) * np.pi).ravel()
-    wx = np.tile(w * np.pi / 2, 128) * (j1(x) / x) ** 2
-    x_end = 128 * np.pi
-    zeta = np.concatenate([[0.0], np.geomspace(1e-4, _ZETA_FAR, 400)])
-    phi = np.exp(-np.outer(zeta, x)) @ wx + np.exp(-x_end * zeta) / (2 * np.pi * x_end**2)
-    return CubicSpline(zeta, phi)
-
-
-def disc_potential(r: np.ndarray, a: float, kind: str = "section_mean") -> np.ndarray:
-    """Potential (m, per unit surface charge) of a uniformly charged disc of radius ``a`` (m)
-    at distance ``r`` (m) along its axis.
-
-    kind "on_axis": on the axis, ½(√(r² + a²) − r). "section_mean": averaged over the coaxial
-    disc of the same radius (the needle's cross-section), a·φ(r/a) with
-    φ(ζ) = ∫₀^∞ (J1(x)/x)² e^{−xζ} dx (φ(0) = 4/(3π)); far away both are the point charge
-    a²/(4r).
-    """
-    r = np.asarray(r, float)
-    if kind == "on_axis":
-        return 0.5 * (np.sqrt(r * r + a * a) - r)
-    zeta = r / a
-    near = zeta <= _ZETA_FAR
-    out = np.empty_like(zeta)
-    out[near] = _mean_disc_potential_table()(zeta[near])
-    zf = zeta[~near]
-    out[~near] = 1 / (4 * zf) - 1 / (8 * zf**3) + 5 / (32 * zf**5)
-    return a * out
-
-
-def _self_field_matrix(needle, nodes: np.ndarray, kind: str) -> np.ndarray:
-    """D (N, N): mean axial field in segment i per unit axial magnetisation of segment j.
-
-    D = −diag(1/h) Δᵀ P Δ with P_kl the potential (:func:`disc_potential`) of a disc of
-    unit surface charge at node l, at the chord distance r_kl to node k, Δ the
-    node-to-segment difference (segment j: −1 at node j, +1 at node j+1). With
-    "section_mean" it is the exact volume mean for a straight needle.
-    """
-    a = needle.diameter / 2
-    c = needle.points(nodes)
-    r = np.linalg.norm(c[:, None, :] - c[None, :, :], axis=2)
-    P = disc_potential(r.ravel(), a, kind).reshape(r.shape)
-    dP = np.diff(P, axis=0)  # (N, N+1): rows are Δᵀ P
-    return -np.diff(dP, axis=1) / np.diff(nodes)[:, None]
-
-
-def transverse_factor(nodes: np.ndarray, a: float, kind: str = "long_cylinder") -> np.ndarray:
-    """Transverse demagnetising factor (N,) of each segment of a wire of radius ``a`` (m)
-    with segment ends ``nodes`` (m).
-
-    kind "long_cylinder": 1/2 everywhere. "end_corrected": the side charges of a locally
-    uniform M⊥ on the wire [0, L] only, on the axis and averaged over the segment:
-    N⊥(s) = ¼[g(s) + g(L − s)], g(z) = z/√(a² + z²): 1/2 away from the ends, 1/4 at the
-    end faces.
-    """
-    if kind == "long_cylinder":
-        return np.full(len(nodes) - 1, 0.5)
-    L = nodes[-1]
-    G = np.sqrt(a * a + nodes**2)  # ∫ g(s) ds
-    Gt = np.sqrt(a * a + (L - nodes) ** 2)  # −∫ g(L − s) ds
-    return 0.25 * (np.diff(G) - np.diff(Gt)) / np.diff(nodes)
-
-
 def _frames(needle, nodes: np.ndarray) -> np.ndarray:
     mid = 0.5 * (nodes[1:] + nodes[:-1])
     t = needle.tangent(mid)
@@ -350,8 +271,8 @@ def solve_wire(state: WireState, depth: float) -> WireSolution:
     nodes = segment_nodes(depth, fem.bin_width, needle.diameter, fem)
     n_perp = transverse_factor(nodes, needle.diameter / 2, fem.wire_transverse)
     frame = _frames(needle, nodes)
-    D = _self_field_matrix(needle, nodes, fem.wire_self_field)
-    sg, wg = _gauss(nodes)
+    D = self_field_matrix(needle, nodes, fem.wire_self_field)
+    sg, wg = gauss_points(nodes)
     H, _ = state.table.at(sg.ravel())
     H_mean = np.einsum("kg,kgi->ki", wg, H.reshape(len(sg), 2, 3)) / wg.sum(axis=1)[:, None]
     H_loc = np.einsum("kai,ki->ka", frame, H_mean)  # (N, 3) in (t, n, b)
@@ -426,122 +347,6 @@ def solve_wire(state: WireState, depth: float) -> WireSolution:
         residual=res,
         seconds=time.perf_counter() - t0,
     )
-
-
-# --------------------------------------------------------------------- loads ---
-
-
-def _segment_loads(state: WireState, sol: WireSolution, M_local: np.ndarray):
-    """Kelvin force (N, 3) N and couple (N, 3) N·m of each segment for magnetisation
-    ``M_local`` (N, 3) in the segments' frames (2-point Gauss along each segment)."""
-    area = math.pi * state.needle.diameter**2 / 4
-    sg, wg = _gauss(sol.nodes)
-    H, G = state.table.at(sg.ravel())
-    H = H.reshape(len(sg), 2, 3)
-    G = G.reshape(len(sg), 2, 3, 3)
-    M = np.einsum("ka,kai->ki", M_local, sol.frame)
-    f = mu_0 * area * np.einsum("kg,kgij,kj->ki", wg, G, M)
-    tau = mu_0 * area * np.cross(M, np.einsum("kg,kgi->ki", wg, H))
-    return f, tau
-
-
-def kelvin_load(state: WireState, sol: WireSolution):
-    """Binned Kelvin + couple load (:class:`fem.loads.BeamLoad`) of one solution."""
-    nd = state.needle
-    f, tau = _segment_loads(state, sol, sol.M_local)
-    mid = 0.5 * (sol.nodes[1:] + sol.nodes[:-1])
-    fn = np.einsum("ki,ki->k", f, nd.normal(mid))
-    return bin_loads(mid, fn, tau[:, 2], sol.depth, state.fem.bin_width)
-
-
-def pole_load(state: WireState, sol: WireSolution):
-    """Binned charge-form load (:class:`fem.loads.BeamLoad`), independent of the Kelvin form
-    for the axial magnetisation: force μ0 Q H_ext on the end charges Q = ∓A·M_t of every
-    segment (the needle's own tip charge as the tip point load), plus the Kelvin force and
-    couple of the transverse magnetisation alone (what its side-surface charges exert, to
-    first order in the radius). For axial magnetisation it is statically equivalent to
-    Kelvin + couple.
-
-    Each segment's two charges are projected on that segment's own normal (a node charge
-    split between two segments: the pipeline's straight-beam statics drops the moment of
-    axial forces, and projecting the large axial end-charge forces on the node's rotated
-    normal would add a spurious 2–6 % to the base moment of the default arc). They are
-    binned with the segment, their lever within the bin kept as a couple.
-    """
-    nd, fem = state.needle, state.fem
-    area = math.pi * nd.diameter**2 / 4
-    M_perp = sol.M_local.copy()
-    M_perp[:, 0] = 0.0
-    f, tau = _segment_loads(state, sol, M_perp)
-    a, b = sol.nodes[:-1], sol.nodes[1:]
-    mid = 0.5 * (a + b)
-    n_seg = sol.frame[:, 1]
-    H_nodes, _ = state.table.at(sol.nodes)
-    Q = area * sol.M_local[:, 0]
-    fa = -mu_0 * Q * np.einsum("ki,ki->k", H_nodes[:-1], n_seg)
-    fb = mu_0 * Q * np.einsum("ki,ki->k", H_nodes[1:], n_seg)
-    nb = max(1, int(round(sol.depth / fem.bin_width)))
-    width = sol.depth / nb
-    centre = (np.clip((mid / width).astype(int), 0, nb - 1) + 0.5) * width
-    tip = np.zeros(len(mid), bool)
-    tip[-1] = True
-    lever_b = np.where(tip, 0.0, (b - centre) * fb)  # the tip charge is the tip point load
-    s_pts = np.concatenate([mid, mid, mid])
-    fn = np.concatenate([fa, np.where(tip, 0.0, fb), np.einsum("ki,ki->k", f, n_seg)])
-    cz = np.concatenate([(a - centre) * fa, lever_b, tau[:, 2]])
-    load = bin_loads(s_pts, fn, cz, sol.depth, fem.bin_width)
-    return dataclasses.replace(load, tip=float(fb[-1]))
-
-
-def depth_result(state: WireState, sol: WireSolution) -> DepthResult:
-    """The FE-layout result (:class:`fem.study.DepthResult`) of one wire solution."""
-    depth = sol.depth
-    kel = kelvin_load(state, sol)
-    q_dist, tip = equivalent_load(kel)
-    pole = pole_load(state, sol)
-    q_pole, tip_pole = equivalent_load(pole)
-    s, ds = kel.s, kel.ds
-    cuts = np.linspace(0.0, depth, N_STATIONS + 1)[:-1]
-    Vk, Mk = section_shear_moment(s, q_dist, ds, tip, depth, cuts)
-    Vp, Mp = section_shear_moment(s, q_pole, ds, tip_pole, depth, cuts)
-    scale_V = max(np.max(np.abs(Vk)), 1e-300)
-    scale_M = max(np.max(np.abs(Mk)), 1e-300)
-    f, _ = _segment_loads(state, sol, sol.M_local)
-    info = {
-        "solver": "wire",
-        "depth_mm": depth * 1e3,
-        "newton_iterations": sol.iterations,
-        "newton_residual": sol.residual,
-        "solve_seconds": sol.seconds,
-        "segments": len(sol.M_local),
-        "unknowns": 3 * len(sol.M_local),
-        "clearance_mm": state.clearance * 1e3,
-        "total_force_N": float(np.sum(q_dist) * ds + tip),
-        "total_force_eggshell_N": float(np.sum(q_pole) * ds + tip_pole),
-        "base_moment_Nm": float(Mk[0]),
-        "base_moment_eggshell_Nm": float(Mp[0]),
-        "kelvin_force_xyz_N": [float(v) for v in f.sum(axis=0)],
-        "tip_point_N": tip,
-        "max_shear_diff_rel": float(np.max(np.abs(Vk - Vp)) / scale_V),
-        "max_moment_diff_rel": float(np.max(np.abs(Mk - Mp)) / scale_M),
-        "mean_M_A_per_m": float(
-            np.sum(np.linalg.norm(sol.M_local, axis=1) * np.diff(sol.nodes)) / depth
-        ),
-    }
-    return DepthResult(
-        depth=depth,
-        s=s,
-        ds=ds,
-        q=q_dist,
-        q_distributed=q_dist,
-        tip_point=tip,
-        q_kelvin_raw=kel.q,
-        m_kelvin=kel.m,
-        q_eggshell=q_pole,
-        eggshell_tip_point=tip_pole,
-        info=info,
-    )
-
 
 # ----------------------------------------------------------------------- API ---
 

@@ -1,0 +1,137 @@
+"""Loads of a thin-wire solution (:mod:`fem.wire`): Kelvin + couple, the charge (pole)
+form, and the FE's :class:`fem.study.DepthResult` layout. SI units."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from scipy.constants import mu_0
+
+from fem.loads import bin_loads, equivalent_load, section_shear_moment
+from fem.study import DepthResult
+
+__all__ = ["N_STATIONS", "depth_result", "gauss_points", "kelvin_load", "pole_load"]
+
+#: Section-moment stations for the comparison of the two load estimates.
+N_STATIONS = 10
+
+
+def gauss_points(nodes: np.ndarray):
+    """Two Gauss points per segment: (s (N, 2), weights (N, 2) summing to the lengths)."""
+    mid, half = 0.5 * (nodes[1:] + nodes[:-1]), 0.5 * np.diff(nodes)
+    g = 1.0 / math.sqrt(3.0)
+    return np.stack([mid - g * half, mid + g * half], axis=1), np.stack([half, half], axis=1)
+
+
+def _segment_loads(state, sol, M_local: np.ndarray):
+    """Kelvin force (N, 3) N and couple (N, 3) N·m of each segment for magnetisation
+    ``M_local`` (N, 3) in the segments' frames (2-point Gauss along each segment)."""
+    area = math.pi * state.needle.diameter**2 / 4
+    sg, wg = gauss_points(sol.nodes)
+    H, G = state.table.at(sg.ravel())
+    H = H.reshape(len(sg), 2, 3)
+    G = G.reshape(len(sg), 2, 3, 3)
+    M = np.einsum("ka,kai->ki", M_local, sol.frame)
+    f = mu_0 * area * np.einsum("kg,kgij,kj->ki", wg, G, M)
+    tau = mu_0 * area * np.cross(M, np.einsum("kg,kgi->ki", wg, H))
+    return f, tau
+
+
+def kelvin_load(state, sol):
+    """Binned Kelvin + couple load (:class:`fem.loads.BeamLoad`) of one solution."""
+    nd = state.needle
+    f, tau = _segment_loads(state, sol, sol.M_local)
+    mid = 0.5 * (sol.nodes[1:] + sol.nodes[:-1])
+    fn = np.einsum("ki,ki->k", f, nd.normal(mid))
+    return bin_loads(mid, fn, tau[:, 2], sol.depth, state.fem.bin_width)
+
+
+def pole_load(state, sol):
+    """Binned charge-form load (:class:`fem.loads.BeamLoad`), independent of the Kelvin form
+    for the axial magnetisation: force μ0 Q H_ext on the end charges Q = ∓A·M_t of every
+    segment (the needle's own tip charge as the tip point load), plus the Kelvin force and
+    couple of the transverse magnetisation alone (what its side-surface charges exert, to
+    first order in the radius). For axial magnetisation it is statically equivalent to
+    Kelvin + couple.
+
+    Each segment's two charges are projected on that segment's own normal (a node charge
+    split between two segments: the pipeline's straight-beam statics drops the moment of
+    axial forces, and projecting the large axial end-charge forces on the node's rotated
+    normal would add a spurious 2–6 % to the base moment of the default arc). They are
+    binned with the segment, their lever within the bin kept as a couple.
+    """
+    nd, fem = state.needle, state.fem
+    area = math.pi * nd.diameter**2 / 4
+    M_perp = sol.M_local.copy()
+    M_perp[:, 0] = 0.0
+    f, tau = _segment_loads(state, sol, M_perp)
+    a, b = sol.nodes[:-1], sol.nodes[1:]
+    mid = 0.5 * (a + b)
+    n_seg = sol.frame[:, 1]
+    H_nodes, _ = state.table.at(sol.nodes)
+    Q = area * sol.M_local[:, 0]
+    fa = -mu_0 * Q * np.einsum("ki,ki->k", H_nodes[:-1], n_seg)
+    fb = mu_0 * Q * np.einsum("ki,ki->k", H_nodes[1:], n_seg)
+    nb = max(1, int(round(sol.depth / fem.bin_width)))
+    width = sol.depth / nb
+    centre = (np.clip((mid / width).astype(int), 0, nb - 1) + 0.5) * width
+    tip = np.zeros(len(mid), bool)
+    tip[-1] = True
+    lever_b = np.where(tip, 0.0, (b - centre) * fb)  # the tip charge is the tip point load
+    s_pts = np.concatenate([mid, mid, mid])
+    fn = np.concatenate([fa, np.where(tip, 0.0, fb), np.einsum("ki,ki->k", f, n_seg)])
+    cz = np.concatenate([(a - centre) * fa, lever_b, tau[:, 2]])
+    load = bin_loads(s_pts, fn, cz, sol.depth, fem.bin_width)
+    return dataclasses.replace(load, tip=float(fb[-1]))
+
+
+def depth_result(state, sol) -> DepthResult:
+    """The FE-layout result (:class:`fem.study.DepthResult`) of one wire solution."""
+    depth = sol.depth
+    kel = kelvin_load(state, sol)
+    q_dist, tip = equivalent_load(kel)
+    pole = pole_load(state, sol)
+    q_pole, tip_pole = equivalent_load(pole)
+    s, ds = kel.s, kel.ds
+    cuts = np.linspace(0.0, depth, N_STATIONS + 1)[:-1]
+    Vk, Mk = section_shear_moment(s, q_dist, ds, tip, depth, cuts)
+    Vp, Mp = section_shear_moment(s, q_pole, ds, tip_pole, depth, cuts)
+    scale_V = max(np.max(np.abs(Vk)), 1e-300)
+    scale_M = max(np.max(np.abs(Mk)), 1e-300)
+    f, _ = _segment_loads(state, sol, sol.M_local)
+    info = {
+        "solver": "wire",
+        "depth_mm": depth * 1e3,
+        "newton_iterations": sol.iterations,
+        "newton_residual": sol.residual,
+        "solve_seconds": sol.seconds,
+        "segments": len(sol.M_local),
+        "unknowns": 3 * len(sol.M_local),
+        "clearance_mm": state.clearance * 1e3,
+        "total_force_N": float(np.sum(q_dist) * ds + tip),
+        "total_force_eggshell_N": float(np.sum(q_pole) * ds + tip_pole),
+        "base_moment_Nm": float(Mk[0]),
+        "base_moment_eggshell_Nm": float(Mp[0]),
+        "kelvin_force_xyz_N": [float(v) for v in f.sum(axis=0)],
+        "tip_point_N": tip,
+        "max_shear_diff_rel": float(np.max(np.abs(Vk - Vp)) / scale_V),
+        "max_moment_diff_rel": float(np.max(np.abs(Mk - Mp)) / scale_M),
+        "mean_M_A_per_m": float(
+            np.sum(np.linalg.norm(sol.M_local, axis=1) * np.diff(sol.nodes)) / depth
+        ),
+    }
+    return DepthResult(
+        depth=depth,
+        s=s,
+        ds=ds,
+        q=q_dist,
+        q_distributed=q_dist,
+        tip_point=tip,
+        q_kelvin_raw=kel.q,
+        m_kelvin=kel.m,
+        q_eggshell=q_pole,
+        eggshell_tip_point=tip_pole,
+        info=info,
+    )
