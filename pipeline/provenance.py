@@ -208,6 +208,8 @@ def write_targets(
         f"HAS_AIR := {'1' if cfg.air_check is not None else ''}",
         f"HAS_FIG10 := {'1' if cfg.fig10 is not None else ''}",
         f"HAS_CALIBRATION := {'1' if all(c.passive_exp is not None for c in cfg.cases) else ''}",
+        # "wire": the sweep needs no mesh (fem.wire), so make builds none.
+        f"SOLVER := {cfg.fem.solver}",
         "# Files the config names: editing one rewrites the stamps that hash it.",
         f"USER_FILES := {_make_words(files)}",
         f"{_make_words([_repo_relative(out)])}: $(USER_FILES)",
