@@ -230,7 +230,7 @@ def test_wire_agrees_with_a_coarse_fe(tmp_path):
 
 
 def test_paper_wire_config_is_the_paper_with_the_wire_solver(tmp_path):
-    from pipeline import stages
+    from pipeline import provenance
     from pipeline.config import load_config, resolved
 
     cfg = load_config(CONFIGS / "paper_wire.toml")
@@ -238,7 +238,9 @@ def test_paper_wire_config_is_the_paper_with_the_wire_solver(tmp_path):
     assert (paper.pop("name"), other.pop("name")) == ("paper", "paper_wire")
     assert (paper["fem"].pop("solver"), other["fem"].pop("solver")) == ("fe", "wire")
     assert other == paper
-    stages.write_targets(cfg, CONFIGS / "paper_wire.toml", tmp_path / "targets.mk")
+    provenance.write_targets(
+        cfg, CONFIGS / "paper_wire.toml", tmp_path / "targets.mk", results=tmp_path / "results"
+    )
     assert "SOLVER := wire" in (tmp_path / "targets.mk").read_text().splitlines()
 
 
