@@ -113,7 +113,11 @@ FIGURE_CODE := $(CORE_CODE) pipeline/figures.py pipeline/plotting.py
 
 # make -n must write nothing, but make remakes an included makefile even then: a dry
 # run uses the targets.mk and stamps of the last real run as they are.
-DRY_RUN := $(findstring n,$(firstword -$(MAKEFLAGS)))
+# GNU make puts the single-letter flags first in MAKEFLAGS, as one word without a dash
+# ("n", "ks"); a first word starting with "-" (--no-builtin-rules, set above) or holding
+# "=" (a variable on the command line) means there are none.
+MAKE_SHORT_FLAGS := $(firstword $(MAKEFLAGS))
+DRY_RUN := $(if $(or $(filter -%,$(MAKE_SHORT_FLAGS)),$(findstring =,$(MAKE_SHORT_FLAGS))),,$(findstring n,$(MAKE_SHORT_FLAGS)))
 ifeq ($(DRY_RUN),)
 $(TARGETS_MK): $(CONFIG) $(INSTALLED) $(FEM_CODE)
 	$(RUN) targets --config $(CONFIG) --out $@

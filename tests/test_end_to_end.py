@@ -35,7 +35,9 @@ def make(repo, *args):
     env = dict(os.environ, PYTHONPATH=str(repo))
     venv = Path(sys.prefix)
     return subprocess.run(
-        ["make", "-C", str(repo), f"VENV={venv}", "INSTALLED=", *args],
+        # As a user runs it: from the folder, no -C (which would add a short flag, "w").
+        ["make", f"VENV={venv}", "INSTALLED=", *args],
+        cwd=repo,
         capture_output=True,
         text=True,
         env=env,
