@@ -174,7 +174,6 @@ class FemSettings:
     )
     bh_curve: str = "music_wire"
     linear_mur: float | None = dataclasses.field(default=None, metadata={"ge": 1.0})
-    element_order: int = dataclasses.field(default=1, metadata={"ge": 1, "le": 1})
     volume_correction: bool = True
     newton_rtol: float = dataclasses.field(default=1e-3, metadata={"gt": 0.0, "lt": 1.0})
     newton_residual_rtol: float = dataclasses.field(default=5e-2, metadata={"gt": 0.0, "lt": 1.0})

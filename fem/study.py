@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 from scipy.constants import mu_0
 
-from fem.geometry import NeedleArc, load_mesh
+from fem.assembly import build_problem, element_fields
+from fem.geometry import NeedleArc
 from fem.loads import (
     bin_loads,
     eggshell_forces,
@@ -24,8 +25,9 @@ from fem.loads import (
     section_shear_moment,
     tip_table,
 )
-from fem.magnetostatics import Solution, build_problem, element_fields, solve
+from fem.magnetostatics import Solution, solve
 from fem.materials import needle_material
+from fem.mesh import load_mesh
 from fem.settings import FemSettings, Magnet
 from fem.sources import TubeField, magnet_source
 
@@ -151,6 +153,7 @@ class NeedleStudy:
             callback=self.callback,
             local_nodes=self.tip_nodes(k),
             residual_rtol=self.fem.newton_residual_rtol,
+            depth=float(self.needle.cuts[k]),
         )
         self.phi = sol.phi
         return sol
@@ -223,7 +226,6 @@ class NeedleStudy:
         egg = bin_loads(
             se, np.einsum("ki,ki->k", fe, nd.normal(se)), ce, depth, fem.bin_width, tip_e
         )
-        fn = fe
         q_egg, tip_egg = equivalent_load(egg)
 
         s, ds = kel.s, kel.ds
@@ -238,6 +240,7 @@ class NeedleStudy:
             "newton_iterations": sol.iterations,
             "cg_iterations": sol.cg_iterations,
             "solve_seconds": sol.seconds,
+            "line_search_shortfalls": sol.line_search_shortfalls,
             "unknowns": self.unknowns,
             "steel_elements": int(active.size),
             "total_force_N": float(np.sum(q_dist) * ds + tip),
@@ -245,7 +248,7 @@ class NeedleStudy:
             "base_moment_Nm": float(Mk[0]),
             "base_moment_eggshell_Nm": float(Me[0]),
             "kelvin_force_xyz_N": [float(v) for v in f_tot],
-            "eggshell_force_xyz_N": [float(v) for v in fn.sum(axis=0)],
+            "eggshell_force_xyz_N": [float(v) for v in fe.sum(axis=0)],
             "tip_point_N": tip,
             "max_shear_diff_rel": float(np.max(np.abs(Vk - Ve)) / scale_V),
             "max_moment_diff_rel": float(np.max(np.abs(Mk - Me)) / scale_M),
@@ -265,12 +268,6 @@ class NeedleStudy:
             eggshell_tip_point=tip_egg,
             info=info,
         )
-
-    def _layer_elements(self, active: np.ndarray) -> np.ndarray:
-        t = self.mesh.t
-        is_node = np.zeros(self.mesh.p.shape[1], bool)
-        is_node[t[:, active].ravel()] = True
-        return np.flatnonzero(is_node[t].any(axis=0))
 
     def field_mesh(self, sol: Solution, radius: float):
         """meshio Mesh (single precision) of the active steel and of the air farther than

@@ -1,0 +1,269 @@
+"""scikit-fem assembly of the magnetostatic problem on one mesh: P1 bases, forms, operators.
+
+Total magnetic scalar potential φ (A), H = −∇φ. The weak form ∫ B(∇φ)·∇w dΩ = 0 with
+B = μ0 μrec H + Br m̂ in a magnet, μ0 H in air and μ0 (H + M) in the steel gives
+
+* the linear part (air, magnets, the needle volume as air): ``∫ μ ∇φ·∇w``
+  (:data:`laplace_mu`, assembled once per mesh), with the magnets' source
+  ``∫ Br m̂·∇w`` (:data:`magnet_source_form`) on each magnet's own basis;
+* the far-field condition on the outer box (:data:`robin`, on a ``FacetBasis``):
+  ``robin`` is the first-order asymptotic condition of a dipole,
+  ∂φ/∂n = −(2/r)(r̂·n)φ, r from the magnets' centre; or ``dirichlet`` (φ = 0) or
+  ``neumann`` (B·n = 0);
+* the steel's part, on the steel subdomain's own basis: the source ``∫ μ0 M·∇w``
+  (:data:`steel_source_form`) and the Newton Jacobian ``∫ μ0 D∇u·∇w`` with D the
+  differential susceptibility tensor (:data:`steel_jacobian_form`).
+
+P1 gradients are constant per element, so the volume forms use one quadrature point
+(exact); the facet mass matrix uses an exact (degree 2) rule.
+
+Speed: a Newton step changes only the steel's Jacobian block, on the same sparsity
+pattern. :func:`steel_block_data` adds it straight into the CSR data of the linear
+matrix through a precomputed scatter, from the same scikit-fem basis gradients;
+``tests/test_fem_solver.py`` checks it equal to :data:`steel_jacobian_form` assembled by
+scikit-fem, and ``bench/bench_fem.py --kernels`` measures both (docs/performance.md).
+SI units throughout.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.constants import mu_0
+from skfem import Basis, BilinearForm, ElementTetP1, FacetBasis, LinearForm
+from skfem.helpers import dot, grad, mul
+
+from fem.mesh import FemMesh
+from fem.settings import Magnet
+
+__all__ = [
+    "Problem",
+    "build_problem",
+    "element_fields",
+    "steel_block_data",
+    "steel_jacobian",
+    "steel_jacobian_form",
+    "steel_source",
+    "steel_source_form",
+    "subdomain_basis",
+]
+
+
+@BilinearForm
+def laplace_mu(u, v, w):
+    """∫ μ ∇u·∇v, μ (H/m) per element."""
+    return w.mu * dot(grad(u), grad(v))
+
+
+@LinearForm
+def magnet_source_form(v, w):
+    """∫ Br m̂·∇v over one magnet: ``w.br`` is Br m̂ (T), a constant 3-vector."""
+    return dot(w.br, grad(v))
+
+
+@BilinearForm
+def robin(u, v, w):
+    """∫ μ0 (2/r)(r̂·n) u v dS on the outer box, r from ``w.centre`` to the facet centroid."""
+    c = w.x.mean(axis=-1, keepdims=True)  # facet centroids (symmetric rule)
+    r = c - w.centre
+    rn = np.sqrt(np.sum(r**2, axis=0))
+    return mu_0 * 2.0 * dot(r / rn, w.n) / rn * u * v
+
+
+@BilinearForm
+def steel_jacobian_form(u, v, w):
+    """∫ μ0 D∇u·∇v: the steel's part of the Newton Jacobian, D (3, 3) per element."""
+    return mu_0 * dot(mul(w.D, grad(u)), grad(v))
+
+
+@LinearForm
+def steel_source_form(v, w):
+    """∫ μ0 M·∇v: the steel magnetisation's source term, M (A/m) per element."""
+    return mu_0 * dot(w.M, grad(v))
+
+
+_P1 = ElementTetP1()
+
+
+def _per_element(values: np.ndarray) -> np.ndarray:
+    """(k, ...) per-element values → scikit-fem's (..., k, 1) quadrature layout (one point)."""
+    return np.moveaxis(np.asarray(values, float), 0, -1)[..., None]
+
+
+@dataclasses.dataclass
+class Problem:
+    """Everything about one mesh that does not change with depth or Newton step."""
+
+    mesh: FemMesh
+    basis: Basis  # P1 on the whole mesh, one quadrature point
+    G: np.ndarray  # (e, 4, 3) 1/m, P1 gradients (from ``basis``)
+    vol: np.ndarray  # (e,) m³
+    indptr: np.ndarray
+    indices: np.ndarray
+    scatter: np.ndarray  # (e, 16) position of each element entry in the CSR data
+    base_data: np.ndarray  # CSR data of the linear matrix (air, magnets, needle as air, far field)
+    rhs: np.ndarray  # (n,) magnet source term
+    fixed: np.ndarray  # indices of Dirichlet nodes
+    fixed_values: np.ndarray
+    steel_elements: np.ndarray  # all needle elements
+    seg_of_element: np.ndarray  # (len(steel_elements),) segment index
+    far_field: str
+    centre: np.ndarray
+    h_source: np.ndarray  # (e, 3) A/m, source field added to −∇φ in the steel (reduced form)
+    reduced: bool = False
+
+    @property
+    def n(self) -> int:
+        return self.mesh.p.shape[1]
+
+    def matrix(self, data: np.ndarray) -> sp.csr_matrix:
+        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
+
+    def active_elements(self, n_segments: int) -> np.ndarray:
+        """Needle elements of the first ``n_segments`` segments (the steel at that depth)."""
+        return self.steel_elements[self.seg_of_element < n_segments]
+
+
+def _magnets_centre(magnets, p) -> np.ndarray:
+    if not magnets:
+        return 0.5 * (p.min(axis=1) + p.max(axis=1))
+    vols = np.array([m.volume for m in magnets])
+    cen = np.array([np.asarray(m.centre, float) for m in magnets])
+    return (vols[:, None] * cen).sum(axis=0) / vols.sum()
+
+
+def build_problem(
+    mesh: FemMesh,
+    magnets: tuple[Magnet, ...],
+    far_field: str = "robin",
+    centre: np.ndarray | None = None,
+    dirichlet: np.ndarray | None = None,
+    reduced: bool = False,
+) -> Problem:
+    """Assemble the depth-independent part on ``mesh`` with scikit-fem.
+
+    magnets : one per ``magnet_<i>`` group. far_field : "robin" | "dirichlet" | "neumann".
+    centre : m, (3,), origin of r in the Robin term (default: the magnets' volume centroid).
+    dirichlet : optional (n,) values of φ (A) imposed on the outer box nodes (overrides
+        ``far_field``; used for an applied uniform field in tests).
+    reduced : solve for the *reduced* potential φ_r: H = H_s − ∇φ_r with H_s the magnets'
+        free-space field (closed form, :mod:`fem.sources`), exact everywhere including the
+        box; the far-field condition then applies to φ_r, the magnets act only through their
+        recoil permeability, and the only source is the steel's magnetisation. Set
+        :attr:`Problem.h_source` on the needle elements before solving. Otherwise: total φ.
+    """
+    if far_field not in ("robin", "dirichlet", "neumann"):
+        raise ValueError(f"far_field = {far_field!r}: must be 'robin', 'dirichlet' or 'neumann'")
+    m = mesh.mesh
+    n, ne = m.p.shape[1], m.t.shape[1]
+    basis = Basis(m, _P1, intorder=0)
+    G = np.stack([phi.grad[:, :, 0].T for (phi,) in basis.basis], axis=1)  # (e, 4, 3)
+    vol = basis.dx[:, 0].copy()
+
+    mu = np.full(ne, mu_0)
+    rhs = np.zeros(n)
+    for i, mag in enumerate(magnets):
+        el = mesh.groups[f"magnet_{i}"]
+        mu[el] = mu_0 * mag.mu_rec
+        if not reduced:
+            br = (mag.remanence * mag.direction)[:, None, None]
+            rhs += magnet_source_form.assemble(subdomain_basis(m, el), br=br)
+    A = laplace_mu.assemble(basis, mu=mu[:, None])
+
+    centre = _magnets_centre(magnets, m.p) if centre is None else np.asarray(centre, float)
+    fixed = np.zeros(0, dtype=np.int64)
+    fixed_values = np.zeros(0)
+    outer_nodes = np.unique(mesh.outer)
+    if dirichlet is not None:
+        fixed = outer_nodes
+        fixed_values = np.asarray(dirichlet, float)[outer_nodes]
+    elif far_field == "robin":
+        fb = FacetBasis(m, _P1, facets="outer", intorder=2)
+        A = A + robin.assemble(fb, centre=centre[:, None, None])
+    elif far_field == "dirichlet":
+        fixed = outer_nodes
+        fixed_values = np.zeros(len(fixed))
+    else:  # neumann: φ is fixed at one node only
+        fixed = outer_nodes[:1]
+        fixed_values = np.zeros(1)
+
+    A = A.tocsr()
+    A.sum_duplicates()
+    A.sort_indices()
+    scatter = _scatter(A, m.t)
+
+    segs = mesh.needle_segments()
+    steel = np.concatenate(segs) if segs else np.zeros(0, dtype=np.int64)
+    seg_of = (
+        np.concatenate([np.full(len(s), k) for k, s in enumerate(segs)])
+        if segs
+        else np.zeros(0, int)
+    )
+    return Problem(
+        mesh=mesh,
+        basis=basis,
+        G=G,
+        vol=vol,
+        indptr=A.indptr,
+        indices=A.indices,
+        scatter=scatter,
+        base_data=A.data,
+        rhs=rhs,
+        fixed=fixed,
+        fixed_values=fixed_values,
+        steel_elements=steel,
+        seg_of_element=seg_of,
+        far_field=far_field,
+        centre=centre,
+        h_source=np.zeros((ne, 3)),
+        reduced=reduced,
+    )
+
+
+def subdomain_basis(prob_or_mesh, elements) -> Basis:
+    """P1 basis (one quadrature point) on ``elements`` only (e.g. the steel at one depth).
+
+    prob_or_mesh : a :class:`Problem` or a scikit-fem mesh."""
+    mesh = prob_or_mesh.mesh.mesh if isinstance(prob_or_mesh, Problem) else prob_or_mesh
+    return Basis(mesh, _P1, elements=np.asarray(elements), intorder=0)
+
+
+def _scatter(A: sp.csr_matrix, t: np.ndarray) -> np.ndarray:
+    """(e, 16) positions in ``A.data`` (canonical CSR) of each element's 4 × 4 entries."""
+    n = A.shape[0]
+    rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(A.indptr))
+    key_a = rows * n + A.indices
+    key_e = (np.repeat(t.T, 4, axis=1).astype(np.int64) * n + np.tile(t.T, (1, 4))).ravel()
+    pos = np.searchsorted(key_a, key_e)
+    if np.any(pos >= key_a.size) or np.any(key_a[np.minimum(pos, key_a.size - 1)] != key_e):
+        raise RuntimeError("element entries missing from the assembled matrix's pattern")
+    return pos.reshape(t.shape[1], 16)
+
+
+def element_fields(prob: Problem, phi: np.ndarray, elements: np.ndarray) -> np.ndarray:
+    """H = −∇φ (A/m) on ``elements``: shape (k, 3)."""
+    return -np.einsum("eik,ei->ek", prob.G[elements], phi[prob.mesh.t[:, elements].T])
+
+
+def steel_block_data(prob: Problem, elements: np.ndarray, D: np.ndarray) -> np.ndarray:
+    """CSR data (in :attr:`Problem.base_data`'s pattern) of ∫ μ0 D∇u·∇v over ``elements``.
+
+    D : (k, 3, 3) per element. The same form as :data:`steel_jacobian_form` on the
+    elements' basis, added by a precomputed scatter (see the module doc on speed)."""
+    Ga = prob.G[elements]
+    kel = mu_0 * prob.vol[elements, None, None] * np.matmul(Ga @ D, Ga.transpose(0, 2, 1))
+    return np.bincount(
+        prob.scatter[elements].ravel(), weights=kel.reshape(-1), minlength=prob.base_data.size
+    )
+
+
+def steel_jacobian(basis: Basis, D: np.ndarray) -> sp.csr_matrix:
+    """scikit-fem's assembly of ∫ μ0 D∇u·∇v on ``basis``; D : (k, 3, 3) per element."""
+    return steel_jacobian_form.assemble(basis, D=_per_element(D))
+
+
+def steel_source(basis: Basis, M: np.ndarray) -> np.ndarray:
+    """∫ μ0 M·∇v on ``basis`` (n,), M : (k, 3) A/m per element of the basis."""
+    return steel_source_form.assemble(basis, M=_per_element(M))

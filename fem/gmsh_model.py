@@ -1,0 +1,244 @@
+"""The gmsh OCC model of magnets, needle and air box, and its tetrahedral mesh.
+
+The needle is one solid per segment (from cut k−1 to cut k), each its own physical
+group, so that one mesh serves every depth: at depth L the steel is the union of the
+segments ending at or before L, the rest of the needle volume is air.
+
+Physical groups (named; checked when loading, :mod:`fem.mesh`): ``magnet_<i>`` (one
+per magnet), ``needle_<k>`` (segment k), ``air`` and the surface ``outer``. SI units (m).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from fem.geometry import NeedleArc, NeedlePolyline, check_layout
+from fem.settings import FemSettings, Magnet
+
+__all__ = ["air_box", "mesh_geometry"]
+
+
+def air_box(magnets, needle: NeedleArc, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """The air box ``(lo, hi)`` (m): bounding box of magnets and needle plus ``margin``."""
+    pts = needle.sample(1e-3)
+    lo = np.min(pts, axis=0) - needle.diameter
+    hi = np.max(pts, axis=0) + needle.diameter
+    for m in magnets:
+        mlo, mhi = m.bounding_box()
+        lo, hi = np.minimum(lo, mlo), np.maximum(hi, mhi)
+    return lo - margin, hi + margin
+
+
+def _needle_size(needle: NeedleArc, fem: FemSettings) -> float:
+    return needle.diameter / fem.needle_cells_across
+
+
+def mesh_geometry(
+    magnets: tuple[Magnet, ...], needle: NeedleArc, fem: FemSettings, out_path: str | Path
+) -> dict:
+    """Build the gmsh OCC model and write a tetrahedral mesh (msh 4.1) to ``out_path``.
+
+    The caller passes a temporary path (atomic writes happen pipeline-side). Returns
+    ``{"nodes", "tets", "seconds", "h_needle_m"}``. Mesh options are pinned (algorithm,
+    seed, threads, sizes) so that a rerun gives the same mesh.
+    """
+    import gmsh
+
+    check_layout(magnets, needle)
+    t0 = time.perf_counter()
+    h_n = _needle_size(needle, fem)
+    gmsh.initialize(interruptible=False)
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.option.setNumber("General.NumThreads", fem.mesh_threads)
+        gmsh.model.add("magnet_needle")
+        occ = gmsh.model.occ
+        mag_tags = [_add_magnet(occ, m) for m in magnets]
+        seg_tags = _add_needle(occ, needle)
+        lo, hi = air_box(magnets, needle, fem.air_margin)
+        box = occ.addBox(*lo, *(hi - lo))
+        axis_curves = _add_centre_line(occ, needle)
+        tools = [(3, t) for t in mag_tags + seg_tags]
+        _, out_map = occ.fragment([(3, box)], tools)
+        occ.synchronize()
+        mag_vols = [[t for d, t in out_map[1 + i] if d == 3] for i in range(len(mag_tags))]
+        seg_vols = [
+            [t for d, t in out_map[1 + len(mag_tags) + k] if d == 3] for k in range(len(seg_tags))
+        ]
+        inner = {t for group in mag_vols + seg_vols for t in group}
+        air_vols = [t for d, t in out_map[0] if d == 3 and t not in inner]
+        if any(len(g) != 1 for g in mag_vols + seg_vols) or not air_vols:
+            raise RuntimeError("gmsh fragment gave an unexpected topology (overlapping solids?)")
+        for i, g in enumerate(mag_vols):
+            gmsh.model.addPhysicalGroup(3, g, name=f"magnet_{i}")
+        for k, g in enumerate(seg_vols):
+            gmsh.model.addPhysicalGroup(3, g, name=f"needle_{k}")
+        gmsh.model.addPhysicalGroup(3, air_vols, name="air")
+        outer = [
+            t
+            for d, t in gmsh.model.getBoundary([(3, v) for v in air_vols], oriented=False)
+            if d == 2
+        ]
+        outer = [t for t in outer if _on_box(gmsh.model.getBoundingBox(2, t), lo, hi)]
+        if len(outer) != 6:
+            raise RuntimeError(f"expected 6 outer faces of the air box, found {len(outer)}")
+        gmsh.model.addPhysicalGroup(2, outer, name="outer")
+        _size_fields(gmsh, needle, magnets, fem, axis_curves, h_n)
+        for name, value in (
+            ("Mesh.MeshSizeExtendFromBoundary", 0),
+            ("Mesh.MeshSizeFromPoints", 0),
+            ("Mesh.MeshSizeFromCurvature", 0),
+            ("Mesh.MeshSizeMax", fem.size_far),
+            ("Mesh.MeshSizeMin", 0.5 * h_n),
+            ("Mesh.Algorithm", 6),
+            ("Mesh.Algorithm3D", 10),  # HXT, also on one thread
+            ("Mesh.RandomSeed", fem.mesh_seed),
+            ("Mesh.Optimize", 1),
+            ("Mesh.ElementOrder", 1),
+            ("Mesh.SaveAll", 0),
+            ("Mesh.MshFileVersion", 4.1),
+            ("Mesh.Binary", 1),
+        ):
+            gmsh.option.setNumber(name, value)
+        gmsh.model.mesh.generate(3)
+        _, tet_nodes = gmsh.model.mesh.getElementsByType(4)
+        n_tets = len(tet_nodes) // 4
+        n_nodes = len(np.unique(tet_nodes))
+        gmsh.write(str(out_path))
+    finally:
+        gmsh.finalize()
+    return {
+        "nodes": n_nodes,
+        "tets": n_tets,
+        "seconds": time.perf_counter() - t0,
+        "h_needle_m": h_n,
+    }
+
+
+def _on_box(bb, lo, hi, tol=1e-5) -> bool:
+    xmin, ymin, zmin, xmax, ymax, zmax = bb
+    bmin, bmax = np.array([xmin, ymin, zmin]), np.array([xmax, ymax, zmax])
+    scale = tol * float(np.max(hi - lo))
+    flat = np.abs(bmax - bmin) < scale
+    at_face = (np.abs(bmin - lo) < scale) | (np.abs(bmax - hi) < scale)
+    return bool(np.any(flat & at_face))
+
+
+def _add_magnet(occ, m: Magnet) -> int:
+    lo, hi = m.bounding_box()
+    if m.type == "cuboid":
+        return occ.addBox(*lo, *(hi - lo))
+    d, h = m.dimensions
+    axis = np.zeros(3)
+    axis["xyz".index(m.axis)] = h
+    base = np.asarray(m.centre) - axis / 2
+    return occ.addCylinder(*base, *axis, d / 2)
+
+
+def _spline_points(needle, s0: float, s1: float) -> np.ndarray:
+    """Centre-line points for the spline of [s0, s1]: the interval's ends and the vertices."""
+    tol = 0.5 * needle.diameter  # no vertex closer than this to an end (OCC splines fail)
+    inner = needle._cum[(needle._cum > s0 + tol) & (needle._cum < s1 - tol)]
+    return needle.points(np.concatenate([[s0], inner, [s1]]))
+
+
+def _add_polyline_needle(occ, needle: NeedlePolyline) -> list[int]:
+    """One pipe per segment along splines through the vertices; each segment starts from the
+    end face of the one before, so that the segments share their faces exactly."""
+    import gmsh
+
+    a = needle.diameter / 2
+    t0 = needle.tangent([0.0])[0]
+    x_axis = [0, 0, 1] if abs(t0[2]) < 0.9 else [1, 0, 0]
+    p0 = needle.points([0.0])[0]
+    face = (2, occ.addDisk(*p0, a, a, zAxis=list(t0), xAxis=x_axis))
+    vols, s_prev = [], 0.0
+    for s in needle.cuts:
+        pts = _spline_points(needle, s_prev, s)
+        tags = [occ.addPoint(*p) for p in pts]
+        curve = occ.addLine(*tags) if len(tags) == 2 else occ.addSpline(tags)
+        out = occ.addPipe([face], occ.addWire([curve]), "DiscreteTrihedron")
+        vol = [t for d, t in out if d == 3][0]
+        occ.synchronize()
+        faces = [t for d, t in gmsh.model.getBoundary([(3, vol)], oriented=False) if d == 2]
+        face = (
+            2,
+            min(faces, key=lambda f: np.linalg.norm(np.array(occ.getCenterOfMass(2, f)) - pts[-1])),
+        )
+        vols.append(vol)
+        s_prev = s
+    return vols
+
+
+def _add_needle(occ, needle: NeedleArc) -> list[int]:
+    """The needle as one solid per segment: a disk swept along the centre line."""
+    if isinstance(needle, NeedlePolyline):
+        return _add_polyline_needle(occ, needle)
+    a = needle.diameter / 2
+    disk = occ.addDisk(0.0, 0.0, 0.0, a, a, zAxis=[1, 0, 0], xAxis=[0, 1, 0])
+    face = (2, disk)
+    vols = []
+    s_prev = 0.0
+    for s in needle.cuts:
+        ds = s - s_prev
+        if needle.straight:
+            out = occ.extrude([face], ds, 0.0, 0.0)
+        else:
+            c = needle.centre
+            # Moving along the arc turns the point about the centre by bend * ds/R about +z.
+            angle = needle.bend * ds / needle.radius
+            out = occ.revolve([face], c[0], c[1], c[2], 0, 0, 1, angle)
+        face = out[0]
+        vols.append(out[1][1])
+        s_prev = s
+    return vols
+
+
+def _add_centre_line(occ, needle: NeedleArc) -> list[int]:
+    """Curves along the needle's centre line (not part of any volume) for the distance field."""
+    if isinstance(needle, NeedlePolyline):
+        tags = [occ.addPoint(*p) for p in _spline_points(needle, 0.0, needle.length)]
+        return [occ.addLine(*tags) if len(tags) == 2 else occ.addSpline(tags)]
+    if needle.straight:
+        p0 = occ.addPoint(0.0, 0.0, 0.0)
+        p1 = occ.addPoint(needle.length, 0.0, 0.0)
+        return [occ.addLine(p0, p1)]
+    c = needle.centre
+    th = needle.length / needle.radius
+    if needle.bend < 0:
+        a1, a2 = math.pi / 2 - th, math.pi / 2
+    else:
+        a1, a2 = -math.pi / 2, -math.pi / 2 + th
+    return [occ.addCircle(c[0], c[1], c[2], needle.radius, angle1=a1, angle2=a2)]
+
+
+def _size_fields(gmsh, needle, magnets, fem: FemSettings, axis_curves, h_n: float) -> None:
+    f = gmsh.model.mesh.field
+    dist = f.add("Distance")
+    f.setNumbers(dist, "CurvesList", axis_curves)
+    f.setNumber(dist, "Sampling", int(math.ceil(needle.length / (0.5 * h_n))) + 1)
+    thr = f.add("Threshold")
+    f.setNumber(thr, "InField", dist)
+    r0 = 0.75 * needle.diameter
+    f.setNumber(thr, "SizeMin", h_n)
+    f.setNumber(thr, "SizeMax", fem.size_far)
+    f.setNumber(thr, "DistMin", r0)
+    f.setNumber(thr, "DistMax", r0 + (fem.size_far - h_n) / fem.size_growth)
+    fields = [thr]
+    for m in magnets:
+        lo, hi = m.bounding_box()
+        b = f.add("Box")
+        f.setNumber(b, "VIn", fem.size_magnet)
+        f.setNumber(b, "VOut", fem.size_far)
+        for name, v in zip(("XMin", "YMin", "ZMin"), lo, strict=True):
+            f.setNumber(b, name, float(v))
+        for name, v in zip(("XMax", "YMax", "ZMax"), hi, strict=True):
+            f.setNumber(b, name, float(v))
+        fields.append(b)
+    fmin = f.add("Min")
+    f.setNumbers(fmin, "FieldsList", fields)
+    f.setAsBackgroundMesh(fmin)
