@@ -3,10 +3,19 @@
 magpylib's closed form is the field of a *uniformly* polarised body: exact for μrec = 1.
 With μrec ≠ 1 the magnet's polarisation J = Br m̂ + μ0(μrec − 1)H is not uniform (its own
 demagnetising field lowers it, by ~7 % on average for the paper's block). Here each magnet
-is cut into cells of uniform polarisation whose values solve that relation at the cell
-centres (a moment method): the field of the resulting set of closed-form cells is the
-magnet's free-space field including its recoil permeability. With μrec = 1 it reduces to
-the plain closed form. SI units: points in m, H in A/m.
+is cut into cells of uniform polarisation whose values solve that relation at the cells
+(a moment method): the field of the resulting set of closed-form cells is the magnet's
+free-space field including its recoil permeability. With μrec = 1 it reduces to the plain
+closed form (one cell).
+
+Cells: a cuboid is cut into n_x × n_y × n_z cuboids (the relation holds at their centres).
+A cylinder is cut into rings × slices (``cells = (rings, angles, slices)``, rings of equal
+area); a ring cell of uniform polarisation is the difference of two full ``Cylinder``
+closed forms (fast, unlike ``CylinderSegment``), and the relation holds on average over
+``angles`` points around the ring's mid-radius circle. Uniform rings carry the
+polarisation's axial and transverse parts; its purely radial part (zero on average over
+a ring) is left out. All cells of all magnets go to magpylib in one call. SI units:
+points in m, H in A/m.
 """
 
 from __future__ import annotations
@@ -16,6 +25,7 @@ import dataclasses
 import magpylib as magpy
 import numpy as np
 from scipy.constants import mu_0
+from scipy.spatial.transform import Rotation
 
 from fem.settings import Magnet
 
@@ -55,68 +65,69 @@ class MagnetSource:
         return H[0], grad
 
 
-def _cells(m: Magnet, n_cells) -> list[tuple[str, dict, np.ndarray]]:
-    """Cells of one magnet: (kind, magpylib kwargs without polarisation, centre)."""
-    c = np.asarray(m.centre, float)
-    out = []
-    if m.type == "cuboid":
-        nx, ny, nz = n_cells
-        size = np.asarray(m.dimensions, float) / (nx, ny, nz)
-        lo = c - 0.5 * np.asarray(m.dimensions, float)
-        for i in range(nx):
-            for j in range(ny):
-                for k in range(nz):
-                    pos = lo + (np.array([i, j, k]) + 0.5) * size
-                    out.append(("cuboid", {"dimension": size, "position": pos}, pos))
+@dataclasses.dataclass(frozen=True)
+class _Cell:
+    """One cell of uniform polarisation: closed-form pieces with signs, and the points
+    (m, (p, 3)) where the recoil relation is imposed (on average)."""
+
+    kind: str  # "cuboid" | "cylinder"
+    pieces: tuple  # ((sign, magpylib kwargs without polarisation), ...)
+    points: np.ndarray
+    rotation: object = None  # cylinder: local (axis z) to global, or None
+
+    def sources(self, pol: np.ndarray) -> list:
+        """magpylib objects of this cell with polarisation ``pol`` (T, global frame)."""
+        out = []
+        for sign, kw in self.pieces:
+            if self.kind == "cuboid":
+                out.append(magpy.magnet.Cuboid(polarization=sign * pol, **kw))
+                continue
+            local = pol if self.rotation is None else self.rotation.inv().apply(pol)
+            out.append(
+                magpy.magnet.Cylinder(polarization=sign * local, orientation=self.rotation, **kw)
+            )
         return out
-    # Cylinder: rings x sectors x slices as CylinderSegment cells, built along z then rotated.
+
+
+def _rotation(axis: str):
+    """Rotation taking the local z axis onto the cylinder's axis (None for z)."""
+    return {
+        "z": None,
+        "x": Rotation.from_euler("y", 90.0, degrees=True),
+        "y": Rotation.from_euler("x", -90.0, degrees=True),
+    }[axis]
+
+
+def _cells(m: Magnet, n_cells) -> list[_Cell]:
+    c = np.asarray(m.centre, float)
+    if m.type == "cuboid":
+        n = np.asarray(n_cells, int)
+        size = np.asarray(m.dimensions, float) / n
+        lo = c - 0.5 * np.asarray(m.dimensions, float)
+        idx = np.stack(np.meshgrid(*[np.arange(k) for k in n], indexing="ij"), -1).reshape(-1, 3)
+        return [
+            _Cell("cuboid", ((1.0, {"dimension": size, "position": pos}),), pos[None])
+            for pos in lo + (idx + 0.5) * size
+        ]
     d, h = m.dimensions
-    nr, nphi, nz = n_cells
-    rot = {"z": None, "x": ("y", 90.0), "y": ("x", -90.0)}[m.axis]
+    nr, n_ang, nz = n_cells
+    rot = _rotation(m.axis)
     r_edges = d / 2 * np.sqrt(np.linspace(0, 1, nr + 1))  # equal areas
+    ang = 2 * np.pi * (np.arange(n_ang) + 0.5) / n_ang
+    out = []
     for ir in range(nr):
-        for ip in range(nphi):
-            p1, p2 = 360.0 * ip / nphi, 360.0 * (ip + 1) / nphi
-            for iz in range(nz):
-                zc = -h / 2 + (iz + 0.5) * h / nz
-                dim = (r_edges[ir], r_edges[ir + 1], h / nz, p1, p2)
-                rm = 0.5 * (r_edges[ir] + r_edges[ir + 1])
-                ang = np.deg2rad(0.5 * (p1 + p2))
-                local = np.array([rm * np.cos(ang), rm * np.sin(ang), zc])
-                out.append(
-                    ("cylseg", {"dimension": dim, "local": local, "rot": rot, "zc": zc}, local)
-                )
+        rm = 0.5 * (r_edges[ir] + r_edges[ir + 1])
+        for iz in range(nz):
+            zc = -h / 2 + (iz + 0.5) * h / nz
+            local_pos = np.array([0.0, 0.0, zc])
+            pos = c + (local_pos if rot is None else rot.apply(local_pos))
+            pieces = [(1.0, {"dimension": (2 * r_edges[ir + 1], h / nz), "position": pos})]
+            if ir > 0:
+                pieces.append((-1.0, {"dimension": (2 * r_edges[ir], h / nz), "position": pos}))
+            ring = np.c_[rm * np.cos(ang), rm * np.sin(ang), np.full(n_ang, zc)]
+            pts = c + (ring if rot is None else rot.apply(ring))
+            out.append(_Cell("cylinder", tuple(pieces), pts, rot))
     return out
-
-
-def _build(kind, kw, pol, m: Magnet):
-    if kind == "cuboid":
-        return magpy.magnet.Cuboid(
-            polarization=pol, dimension=kw["dimension"], position=kw["position"]
-        )
-    from scipy.spatial.transform import Rotation as R
-
-    rot = None if kw["rot"] is None else R.from_euler(kw["rot"][0], kw["rot"][1], degrees=True)
-    # Polarisation is given in the cell's local frame: rotate the global vector back.
-    pol_local = pol if rot is None else rot.inv().apply(pol)
-    seg = magpy.magnet.CylinderSegment(
-        polarization=pol_local, dimension=kw["dimension"], position=(0, 0, kw["zc"])
-    )
-    if rot is not None:
-        seg.rotate(rot, anchor=(0, 0, 0))
-    seg.move(np.asarray(m.centre, float))
-    return seg
-
-
-def _centre_global(kind, kw, m: Magnet) -> np.ndarray:
-    if kind == "cuboid":
-        return np.asarray(kw["position"], float)
-    from scipy.spatial.transform import Rotation as R
-
-    p = kw["local"]
-    if kw["rot"] is not None:
-        p = R.from_euler(kw["rot"][0], kw["rot"][1], degrees=True).apply(p)
-    return p + np.asarray(m.centre, float)
 
 
 def magnet_source(
@@ -124,36 +135,41 @@ def magnet_source(
 ) -> MagnetSource:
     """Closed-form free-space field of ``magnets`` with their recoil permeability.
 
-    cells : cells per magnet (cuboid: along x, y, z; cylinder: rings, sectors, slices); a
-        magnet with μrec = 1 is one cell.
+    cells : per magnet, cuboid: cells along x, y, z; cylinder: (rings, angles, slices) (see
+        the module doc). A magnet with μrec = 1 is one cell.
     """
-    specs = []
+    specs = []  # (cell, chi, Br m̂)
     for m in magnets:
         chi = m.mu_rec - 1.0
-        if abs(chi) < 1e-12:
-            cl = _cells(m, (1, 1, 1) if m.type == "cuboid" else (1, 1, 1))
-        else:
-            cl = _cells(m, cells)
-        for kind, kw, _ in cl:
-            specs.append((m, kind, kw, chi))
+        cl = _cells(m, (1, 1, 1) if abs(chi) < 1e-12 else cells)
+        specs += [(cell, chi, m.remanence * m.direction) for cell in cl]
     n = len(specs)
-    centres = np.array([_centre_global(k, kw, m) for m, k, kw, _ in specs])
-    chis = np.array([s[3] for s in specs])
-    br = np.array([m.remanence * m.direction for m, *_ in specs])
+    chis = np.array([s[1] for s in specs])
+    br = np.array([s[2] for s in specs])
     if np.any(np.abs(chis) > 0):
-        # K[i, :, j, :] = H at centre i from cell j with unit polarisation (A/m per T).
-        K = np.zeros((n, 3, n, 3))
-        for a in range(3):
-            e = np.zeros(3)
-            e[a] = 1.0
-            for j, (m, kind, kw, _) in enumerate(specs):
-                K[:, :, j, a] = np.asarray(_build(kind, kw, e, m).getH(centres)).reshape(n, 3)
+        # K[i, :, j, :] = H averaged over cell i's points from cell j with unit polarisation
+        # (A/m per T): every (cell, unit direction) source in one magpylib call.
+        pts = np.concatenate([s[0].points for s in specs])
+        owner = np.repeat(np.arange(n), [len(s[0].points) for s in specs])
+        srcs, which = [], []
+        for j, (cell, *_) in enumerate(specs):
+            for a, e in enumerate(np.eye(3)):
+                piece = cell.sources(e)
+                srcs += piece
+                which += [(j, a)] * len(piece)
+        H = np.asarray(magpy.getH(srcs, pts)).reshape(len(srcs), len(pts), 3)
+        Hsum = np.zeros((n, 3, len(pts), 3))
+        np.add.at(Hsum, tuple(np.array(which).T), H)
+        W = np.zeros((n, len(pts)))
+        W[owner, np.arange(len(pts))] = 1.0
+        W /= W.sum(axis=1, keepdims=True)
+        K = np.einsum("ip,japk->ikja", W, Hsum)
         A = np.eye(3 * n) - (mu_0 * chis[:, None, None, None] * K).reshape(3 * n, 3 * n)
         pol = np.linalg.solve(A, br.reshape(-1)).reshape(n, 3)
     else:
         pol = br
     coll = magpy.Collection(
-        *[_build(k, kw, p, m) for (m, k, kw, _), p in zip(specs, pol, strict=True)]
+        *[src for (cell, *_), p in zip(specs, pol, strict=True) for src in cell.sources(p)]
     )
     return MagnetSource(collection=coll, polarisations=pol)
 
