@@ -1,10 +1,14 @@
 """Benchmark of the FE stage: the whole default sweep (every diameter x every depth).
 
-Prints mesh time and size, then per depth the unknowns, Newton iterations, solve time and
-the loads, and the total wall time. Outputs go to a temporary folder (or ``--out DIR``).
+Prints first two kernel timings: the magnets' closed-form source (build and 5000 points)
+for the config's magnets, a cuboid and a cylinder; and, on the first diameter's mesh, one
+Newton step's matrix (the steel block added by the hand scatter vs scikit-fem's assembly
+of the same form plus the sparse sum). Then per diameter the mesh time and size, per
+depth the unknowns, Newton iterations, solve time and loads, and the total wall time.
+Outputs go to a temporary folder (or ``--out DIR``).
 
 Usage: PYTHONPATH=. python bench/bench_fem.py [--config configs/paper.toml] [--out DIR]
-       [--diameters 0.38,0.51] [--depths 30,60]
+       [--diameters 0.38,0.51] [--depths 30,60] [--kernels-only]
 """
 
 from __future__ import annotations
@@ -16,7 +20,11 @@ import time
 from pathlib import Path
 from types import SimpleNamespace
 
-from fem import FemSettings, Magnet
+import numpy as np
+
+from fem import FemSettings, Magnet, load_mesh
+from fem.assembly import build_problem, steel_block_data, steel_jacobian, subdomain_basis
+from fem.sources import magnet_source
 from pipeline import fem_stage
 from pipeline.config import AirCheck, Case, Sweep, from_table, load_toml
 
@@ -36,6 +44,52 @@ def fem_config(path: Path) -> SimpleNamespace:
     )
 
 
+def _best(f, repeat: int = 5) -> float:
+    """Smallest wall time (s) of ``repeat`` calls (the machine is shared)."""
+    out = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        f()
+        out.append(time.perf_counter() - t0)
+    return min(out)
+
+
+def bench_sources(magnets) -> None:
+    """The closed-form source of the config's magnets, and of a cylinder in the first one's
+    place (60 mm x 25 mm, its axis along y)."""
+    cyl = dataclasses.replace(magnets[0], type="cylinder", dimensions=(0.06, 0.025), axis="y")
+    rng = np.random.default_rng(0)
+    pts = np.c_[rng.uniform(0, 0.15, 5000), rng.uniform(-0.02, 0, 5000), np.zeros(5000)]
+    for name, mags in (("config", tuple(magnets)), ("cylinder", (cyl,))):
+        t0 = time.perf_counter()
+        src = magnet_source(mags)
+        t1 = time.perf_counter()
+        src.field_H(pts)
+        print(
+            f"source {name}: build {t1 - t0:.2f} s, field at 5000 points "
+            f"{time.perf_counter() - t1:.2f} s",
+            flush=True,
+        )
+
+
+def bench_step_matrix(mesh_path: Path, n_magnets: int, n_segments: int, magnets) -> None:
+    """One Newton step's matrix on a sweep mesh, all needle segments steel."""
+    mesh = load_mesh(mesh_path, n_magnets, n_segments)
+    prob = build_problem(mesh, tuple(magnets), reduced=True)
+    active = prob.steel_elements
+    a = np.random.default_rng(0).normal(size=(len(active), 3, 3))
+    D = a @ a.transpose(0, 2, 1)
+    A = prob.matrix(prob.base_data)
+    basis = subdomain_basis(prob, active)
+    t_hand = _best(lambda: prob.matrix(prob.base_data + steel_block_data(prob, active, D)))
+    t_skfem = _best(lambda: A + steel_jacobian(basis, D))
+    print(
+        f"Newton step matrix ({len(active)} steel elements): hand scatter {t_hand:.3f} s, "
+        f"scikit-fem {t_skfem:.3f} s ({t_skfem / t_hand:.1f}x)",
+        flush=True,
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"))
@@ -43,6 +97,7 @@ def main() -> None:
     ap.add_argument("--diameters", default=None, help="comma-separated mm (default: all cases)")
     ap.add_argument("--depths", default=None, help="comma-separated mm (default: the config's)")
     ap.add_argument("--set", action="append", default=[], help="fem override key=value (SI)")
+    ap.add_argument("--kernels-only", action="store_true", help="only the kernel timings")
     args = ap.parse_args()
     cfg = fem_config(args.config)
     if args.depths:
@@ -56,9 +111,10 @@ def main() -> None:
         want = [float(d) * 1e-3 for d in args.diameters.split(",")]
         cases = [c for c in cases if any(abs(c.diameter - d) < 1e-9 for d in want)]
     t_all = time.perf_counter()
+    bench_sources(cfg.magnets)
     with tempfile.TemporaryDirectory() as tmp:
         out = args.out or Path(tmp)
-        for case in cases:
+        for i, case in enumerate(cases):
             tag = f"d{case.diameter * 1e3:.2f}"
             mesh = out / "meshes" / f"{tag}.msh"
             m = fem_stage.build_mesh(cfg, case, mesh)
@@ -67,6 +123,10 @@ def main() -> None:
                 f"h_needle {m['h_needle_m'] * 1e3:.3f} mm",
                 flush=True,
             )
+            if i == 0:
+                bench_step_matrix(mesh, len(cfg.magnets), len(cfg.sweep.depths), cfg.magnets)
+            if args.kernels_only:
+                break
             t0 = time.perf_counter()
             rows = fem_stage.sweep(cfg, case, mesh, out / "forces" / tag, out / "fields" / tag)
             print(f"  setup {rows[0]['setup_seconds']:.1f} s, unknowns {rows[0]['unknowns']}")

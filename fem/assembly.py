@@ -189,10 +189,7 @@ def build_problem(
         fixed = outer_nodes[:1]
         fixed_values = np.zeros(1)
 
-    A = A.tocsr()
-    A.sum_duplicates()
-    A.sort_indices()
-    scatter = _scatter(A, m.t)
+    indptr, indices, data, scatter = _pattern(A, m.t)
 
     segs = mesh.needle_segments()
     steel = np.concatenate(segs) if segs else np.zeros(0, dtype=np.int64)
@@ -206,10 +203,10 @@ def build_problem(
         basis=basis,
         G=G,
         vol=vol,
-        indptr=A.indptr,
-        indices=A.indices,
+        indptr=indptr,
+        indices=indices,
         scatter=scatter,
-        base_data=A.data,
+        base_data=data,
         rhs=rhs,
         fixed=fixed,
         fixed_values=fixed_values,
@@ -230,16 +227,24 @@ def subdomain_basis(prob_or_mesh, elements) -> Basis:
     return Basis(mesh, _P1, elements=np.asarray(elements), intorder=0)
 
 
-def _scatter(A: sp.csr_matrix, t: np.ndarray) -> np.ndarray:
-    """(e, 16) positions in ``A.data`` (canonical CSR) of each element's 4 × 4 entries."""
+def _pattern(A: sp.csr_matrix, t: np.ndarray):
+    """The element-pair sparsity pattern with ``A``'s entries placed in it.
+
+    scikit-fem drops entries that are exactly zero (right-angled elements), so the pattern
+    comes from the connectivity. Returns (indptr, indices, data, scatter) with scatter
+    (e, 16) the position of each element's 4 × 4 entries in the data."""
     n = A.shape[0]
-    rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(A.indptr))
-    key_a = rows * n + A.indices
-    key_e = (np.repeat(t.T, 4, axis=1).astype(np.int64) * n + np.tile(t.T, (1, 4))).ravel()
-    pos = np.searchsorted(key_a, key_e)
-    if np.any(pos >= key_a.size) or np.any(key_a[np.minimum(pos, key_a.size - 1)] != key_e):
-        raise RuntimeError("element entries missing from the assembled matrix's pattern")
-    return pos.reshape(t.shape[1], 16)
+    key_e = np.repeat(t.T, 4, axis=1).astype(np.int64) * n + np.tile(t.T, (1, 4))
+    ukey, inv = np.unique(key_e.ravel(), return_inverse=True)
+    A = A.tocoo()
+    key_a = A.row.astype(np.int64) * n + A.col
+    pos = np.searchsorted(ukey, key_a)
+    if np.any(pos >= ukey.size) or np.any(ukey[np.minimum(pos, ukey.size - 1)] != key_a):
+        raise RuntimeError("assembled entries outside the elements' pattern")
+    data = np.bincount(pos, weights=A.data, minlength=ukey.size)
+    indices = (ukey % n).astype(np.int32)
+    indptr = np.searchsorted(ukey // n, np.arange(n + 1)).astype(np.int32)
+    return indptr, indices, data, inv.reshape(t.shape[1], 16)
 
 
 def element_fields(prob: Problem, phi: np.ndarray, elements: np.ndarray) -> np.ndarray:

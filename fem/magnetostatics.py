@@ -146,22 +146,33 @@ def _cg(A, b, rtol, ml, maxiter):
     return x, max(len(res) - 1, 0), rel, info == 0 and rel <= 10 * rtol
 
 
-def _line_search(slope, g0: float, max_steps: int = 30):
+#: Newton steps at which the AMG hierarchy is rebuilt for the current Jacobian; later
+#: steps precondition with the last one built.
+_AMG_REBUILD_STEPS = 2
+
+#: Relative round-off level of a residual (of the source terms' scale): a residual's slope
+#: along a direction d is only known to about this times |d| times the scale.
+_ROUNDOFF = 1e-13
+
+
+def _line_search(slope, g0: float, floor: float = 0.0, max_steps: int = 30):
     """Exact line search on a convex function along a descent direction (g0 < 0): its slope
-    g(a) is increasing; take a = 1 when g(1) <= 0, otherwise find g(a) = 0 by Illinois
-    regula falsi to |g| < 1e-3 |g0|. ``slope(a)`` returns ``(g, payload)``.
+    g(a) is increasing; take a = 1 when g(1) < tol, otherwise find g(a) = 0 by Illinois
+    regula falsi to |g| < tol, tol = max(1e-3 |g0|, floor) (``floor``: the slope's
+    round-off level). ``slope(a)`` returns ``(g, payload)``.
 
     Returns ``(a, payload at a, reached)``; ``reached`` is False when ``max_steps`` did not
     reach the tolerance (the step is still inside the bracket, a descent step)."""
+    tol = max(1e-3 * abs(g0), floor)
     g1, out = slope(1.0)
-    if g1 <= 0:
+    if g1 < tol:  # the full step already meets the tolerance
         return 1.0, out, True
     lo, glo, hi, ghi = 0.0, g0, 1.0, g1
     side = 0
     for _ in range(max_steps):
         alpha = hi - ghi * (hi - lo) / (ghi - glo)
         ga, out = slope(alpha)
-        if abs(ga) < 1e-3 * abs(g0):
+        if abs(ga) < tol:
             return alpha, out, True
         if ga > 0:
             hi, ghi = alpha, ga
@@ -225,7 +236,7 @@ class _Patch:
                 out = self.residual(prob, phi + a * full, material)
                 return float(d @ out[0]), out
 
-            alpha, (r, st), _ = _line_search(slope, g0)
+            alpha, (r, st), _ = _line_search(slope, g0, _ROUNDOFF * np.linalg.norm(d) * tol)
             phi[self.nodes] += alpha * d
         if np.linalg.norm(r) < tol:
             return max_iter
@@ -306,7 +317,7 @@ def solve(
         data = prob.base_data + steel_block_data(prob, active, differential_tensor(st))
         J = prob.matrix(data)
         Jf = J[free][:, free] if prob.fixed.size else J
-        if ml is None or it <= 2:
+        if ml is None or it <= _AMG_REBUILD_STEPS:
             ml = pyamg.smoothed_aggregation_solver(Jf, symmetry="symmetric", max_coarse=500)
         b = -r[free]
         dphi_f, ncg, cg_res, cg_ok = _cg(Jf, b, cg_rtol, ml, cg_maxiter)
@@ -338,7 +349,8 @@ def solve(
                     it,
                     residuals[-1],
                 )
-        alpha, (r, st), reached = _line_search(slope, g0)
+        floor = _ROUNDOFF * np.linalg.norm(dphi[outer]) * ref
+        alpha, (r, st), reached = _line_search(slope, g0, floor)
         shortfalls += not reached
         phi = phi + alpha * dphi
         if patch is not None:

@@ -8,6 +8,7 @@ solve from the previous one. SI units throughout.
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import time
 from pathlib import Path
@@ -32,6 +33,8 @@ from fem.settings import FemSettings, Magnet
 from fem.sources import TubeField, magnet_source
 
 __all__ = ["DepthResult", "NeedleStudy"]
+
+_log = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass
@@ -155,6 +158,12 @@ class NeedleStudy:
             residual_rtol=self.fem.newton_residual_rtol,
             depth=float(self.needle.cuts[k]),
         )
+        if sol.line_search_shortfalls:
+            _log.warning(
+                "depth %g mm: %d line search(es) stopped at their step limit (converged anyway)",
+                self.needle.cuts[k] * 1e3,
+                sol.line_search_shortfalls,
+            )
         self.phi = sol.phi
         return sol
 

@@ -1,4 +1,4 @@
-"""Physics checks of the FE solver on coarse meshes (DESIGN §8): closed forms and limits.
+"""Physics checks of the FE solver on coarse meshes: closed forms, limits, independent estimates.
 
 Each mesh takes a second or two; the whole file runs in well under a minute.
 """
@@ -12,8 +12,9 @@ import pytest
 from scipy.constants import mu_0
 
 from fem import FemSettings, Magnet, NeedleArc, NeedlePolyline, arc_radius, load_mesh, mesh_geometry
+from fem.assembly import build_problem, element_fields
 from fem.loads import eggshell_forces, kelvin_element_loads
-from fem.magnetostatics import NewtonError, build_problem, element_fields, solve
+from fem.magnetostatics import NewtonError, solve
 from fem.materials import LinearMaterial
 from fem.sources import magnet_source
 from fem.study import NeedleStudy
@@ -201,12 +202,39 @@ def test_mesh_is_repeatable(tmp_path):
     assert all(np.array_equal(x.data, y.data) for x, y in zip(ma.cells, mb.cells, strict=True))
 
 
-@pytest.mark.parametrize("mu_rec", [1.0, PAPER_MAGNET.mu_rec])
-def test_magnet_field_matches_closed_form(tmp_path, mu_rec):
+# A cylinder magnet of about the paper block's volume, its axis along the magnetisation,
+# its near face 14.2 mm from the needle line like the block's.
+CYLINDER = Magnet(
+    type="cylinder",
+    dimensions=(0.06, 0.025),
+    centre=(0.0708, 0.0267, 0.0),
+    magnetisation=(0.0, 1.0, 0.0),
+    remanence=1.32,
+    coercivity=935e3,
+    axis="y",
+)
+
+
+# Worst 1 mm slice errors measured: cuboid μrec = 1 1.94 %, cuboid μrec 1.59 %, cylinder
+# 2.60 % (2.43 % for the cylinder with μrec = 1, where the closed form is exact: the FE's
+# own error on the faceted round magnet, largest at the far end of the line).
+FIELD_TOL = {("cuboid", 1.0): 0.02, ("cuboid", PAPER_MAGNET.mu_rec): 0.02, ("cylinder", None): 0.03}
+
+
+@pytest.mark.parametrize(
+    ("shape", "mu_rec"), [("cuboid", 1.0), ("cuboid", PAPER_MAGNET.mu_rec), ("cylinder", None)]
+)
+def test_magnet_field_matches_closed_form(tmp_path, shape, mu_rec):
     """Total-potential FE field of the magnet against the closed form along the needle:
-    magpylib itself for μrec = 1, the self-consistent cell model for the paper's μrec."""
+    magpylib itself for μrec = 1, the self-consistent cell model for the paper's μrec (the
+    cuboid's cells, or the cylinder's rings x slices)."""
     nd = NeedleArc(3.8e-4, arc_radius(0.15, 0.0275), -1, (0.03, 0.06, 0.09))
-    magnet = Magnet(**{**PAPER_MAGNET.__dict__, "coercivity": None, "recoil_permeability": mu_rec})
+    if shape == "cylinder":
+        magnet = CYLINDER
+    else:
+        magnet = Magnet(
+            **{**PAPER_MAGNET.__dict__, "coercivity": None, "recoil_permeability": mu_rec}
+        )
     path = tmp_path / "field.msh"
     mesh_geometry((magnet,), nd, FIELD, path)
     mesh = load_mesh(path, 1, 3)
@@ -216,13 +244,16 @@ def test_magnet_field_matches_closed_form(tmp_path, mu_rec):
     xc = mesh.p[:, mesh.t[:, el]].mean(axis=1).T
     H_fe = element_fields(prob, sol.phi, el)
     H_ref = magnet_source((magnet,)).field_H(xc)
-    # Points >= 2 mm from the magnet (all of the needle line, 14 mm off): 2 % in 1 mm slices.
+    # Points >= 2 mm from the magnet (all of the needle line, 14 mm off), in 1 mm slices.
     assert np.min(magnet.distance_to(xc)) > 2e-3
     s = nd.project(xc)
+    worst = 0.0
     for lo in np.arange(0.0, 0.09, 1e-3):
         k = (s >= lo) & (s < lo + 1e-3)
         err = np.linalg.norm(H_fe[k].mean(axis=0) - H_ref[k].mean(axis=0))
-        assert err < 0.02 * np.linalg.norm(H_ref[k].mean(axis=0))
+        worst = max(worst, err / np.linalg.norm(H_ref[k].mean(axis=0)))
+    print(f"{shape} mu_rec={magnet.mu_rec:.3f}: worst slice error {worst:.4f}")
+    assert worst < FIELD_TOL[shape, mu_rec]
 
 
 @pytest.fixture(scope="module")
@@ -241,7 +272,8 @@ def test_newton_converges_on_default_case(coarse_study, record_property):
     its = [r.info["newton_iterations"] for r in results]
     record_property("newton_iterations", its)
     print("Newton iterations at 30/60/90 mm:", its)
-    assert all(1 <= i <= 15 for i in its)
+    assert all(1 <= i <= 10 for i in its)  # 5, 5, 6 measured
+    assert all(r.info["line_search_shortfalls"] == 0 for r in results)
     # Saturating steel: mean |M| near, and below, Js/mu0 = 1.59e6 A/m.
     for r in results:
         assert 0.5e6 < r.info["mean_M_A_per_m"] < 1.6e6
@@ -249,32 +281,34 @@ def test_newton_converges_on_default_case(coarse_study, record_property):
 
 def test_two_load_methods_agree(coarse_study):
     """Kelvin + couple (closed-form field) against eggshell (FE field): 3-D resultant within
-    3 %, section bending moments within 3 % of the base moment."""
+    1 % (0.3-0.4 % measured), section bending moments within 3 % of the base moment
+    (1.0-2.4 % measured)."""
     _, results = coarse_study
     for r in results:
         fk = np.array(r.info["kelvin_force_xyz_N"])
         fe = np.array(r.info["eggshell_force_xyz_N"])
-        assert np.linalg.norm(fk - fe) < 0.03 * np.linalg.norm(fk)
+        assert np.linalg.norm(fk - fe) < 0.01 * np.linalg.norm(fk)
         assert r.info["max_moment_diff_rel"] < 0.03
 
 
 def test_reduced_and_total_potential_agree(coarse_paper, coarse_study):
-    """The two field formulations (closed-form source vs meshed magnet) on the same mesh."""
+    """The two field formulations (closed-form source vs meshed magnet) on the same mesh:
+    F within 2 % (0.6 and 1.3 % measured), M0 within 2.5 % (0.6 and 1.5 %)."""
     nd, path, _ = coarse_paper
     _, results = coarse_study
     total = NeedleStudy(path, (PAPER_MAGNET,), nd, dataclasses.replace(COARSE, formulation="total"))
     for k in (0, 2):
         r = total.loads(k, total.solve_cut(k))
-        assert r.info["total_force_N"] == pytest.approx(results[k].info["total_force_N"], rel=0.03)
+        assert r.info["total_force_N"] == pytest.approx(results[k].info["total_force_N"], rel=0.02)
         assert r.info["base_moment_Nm"] == pytest.approx(
-            results[k].info["base_moment_Nm"], rel=0.03
+            results[k].info["base_moment_Nm"], rel=0.025
         )
 
 
 def test_newton_failure_is_an_error(coarse_paper):
     nd, path, _ = coarse_paper
     study = NeedleStudy(path, (PAPER_MAGNET,), nd, dataclasses.replace(COARSE, newton_max_iter=1))
-    with pytest.raises(NewtonError, match="did not converge"):
+    with pytest.raises(NewtonError, match=r"did not converge in 1 iterations.*depth 90 mm"):
         study.solve_cut(2)
 
 
@@ -311,3 +345,81 @@ def test_polyline_centre_line_matches_the_arc(tmp_path):
         out.append(study.loads(0, study.solve_cut(0)).info)
     assert out[1]["total_force_N"] == pytest.approx(out[0]["total_force_N"], rel=0.02)
     assert out[1]["base_moment_Nm"] == pytest.approx(out[0]["base_moment_Nm"], rel=0.02)
+
+
+class _Saturated:
+    """A steel saturated at any field: M = Ms Ĥ (χ = Ms/|H|, χ_d = 0)."""
+
+    Ms = 1.6e6
+
+    def magnetisation(self, h):
+        h = np.asarray(h, float)
+        return np.full_like(h, self.Ms), self.Ms / h, np.zeros_like(h)
+
+
+def _disk_potential(x, centre, radius, sigma, n=24):
+    """Potential (A) at points x (k, 3) of a disk of charge density sigma (A/m) normal to x."""
+    r = radius * np.sqrt((np.arange(n) + 0.5) / n)  # equal-area rings, 2n angles each
+    th = 2 * np.pi * (np.arange(2 * n) + 0.5) / (2 * n)
+    R, T = np.meshgrid(r, th, indexing="ij")
+    q = np.c_[np.zeros(R.size), (R * np.cos(T)).ravel(), (R * np.sin(T)).ravel()] + centre
+    d = np.linalg.norm(x[:, None, :] - q[None], axis=2)
+    return sigma * np.pi * radius**2 / R.size / (4 * np.pi) * np.sum(1 / d, axis=1)
+
+
+def test_saturated_rod_is_two_charged_end_faces(tmp_path):
+    """A rod with M = Ms everywhere (a saturated steel in an axial field 1000 Ms) carries
+    the magnetic charge ±Ms on its end faces only: its potential is that of two charged
+    disks. The rod's own field is the FE's reduced potential (Dirichlet data from the
+    closed form on the box); the disks have the meshed (faceted) cross-section."""
+    L, d = 0.01, 4e-4
+    nd = NeedleArc(d, float("inf"), 1, (L,))
+    coarse = FemSettings(
+        needle_cells_across=3.0, size_growth=0.5, size_magnet=3e-3, size_far=3e-3, air_margin=6e-3
+    )
+    path = tmp_path / "rod.msh"
+    mesh_geometry((), nd, coarse, path)
+    mesh = load_mesh(path, 0, 1)
+    el = mesh.groups["needle_0"]
+    prob0 = build_problem(mesh, ())
+    a = np.sqrt(prob0.vol[el].sum() / (np.pi * L))  # 0.97 d/2
+    Ms = _Saturated.Ms
+
+    def exact(x):
+        return _disk_potential(x, [L, 0, 0], a, Ms) + _disk_potential(x, [0, 0, 0], a, -Ms)
+
+    prob = build_problem(mesh, (), dirichlet=exact(mesh.p.T), reduced=True)
+    prob.h_source[el] = [1e3 * Ms, 0.0, 0.0]
+    sol = solve(prob, el, _Saturated(), rtol=1e-10)
+    assert np.all(sol.M[:, 0] > (1 - 1e-6) * Ms)  # M = Ms along the axis
+    x = mesh.p.T
+    dist = nd.distance_to_solid(x, L)
+    for lo, hi, expect in ((1e-3, 2e-3, 0.88), (2e-3, 4e-3, 0.91)):
+        k = (dist > lo) & (dist < hi)
+        e = exact(x[k])
+        big = np.abs(e) > 0.3 * np.abs(e).max()
+        ratio = np.median(sol.phi[k][big] / e[big])
+        # Measured 0.88 and 0.91 on this coarse mesh (P1 under-resolves the charges: 0.97
+        # and 0.99 at twice the resolution). A scale error (μ0, 2, 4π) is far outside.
+        assert ratio == pytest.approx(expect, abs=0.03), (lo, ratio)
+
+
+def test_pinned_load_against_pole_estimate(coarse_study):
+    """The coarse FE force at 30 mm against an estimate derived without the FE: the needle
+    saturated along its axis (Ms of the shipped curve) as magnetic charges ±Ms·A at its
+    ends (and where the axial field changes sign), each pulled by μ0·q·H_n of the
+    magnets' closed-form field. At 30 mm the needle is saturated over most of its length
+    and the estimate is 33.4 mN; the FE gives 32.1 mN (4 % lower: the base is not
+    saturated). A scale error in the FE, its loads or units would be far outside 10 %."""
+    study, results = coarse_study
+    nd = study.needle
+    Ms = float(study.material.magnetisation(np.array([1e8]))[0][0])
+    depth = 0.03
+    s = np.linspace(0.0, depth, 3001)
+    H = magnet_source((PAPER_MAGNET,)).field_H(nd.points(s))
+    hs = np.einsum("ki,ki->k", H, nd.tangent(s))
+    hn = np.einsum("ki,ki->k", H, nd.normal(s))
+    q = Ms * np.pi * nd.diameter**2 / 4 * np.sign(hs)  # charge per unit Ms·A with its sign
+    F = mu_0 * (q[-1] * hn[-1] - q[0] * hn[0] - np.sum(np.diff(q) * hn[:-1]))
+    assert F == pytest.approx(33.4e-3, rel=0.01)
+    assert results[0].info["total_force_N"] == pytest.approx(F, rel=0.10)
