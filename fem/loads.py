@@ -1,6 +1,6 @@
 """Force and couple on the needle, and the statically equivalent transverse beam load q(s).
 
-Two independent methods (DESIGN §5):
+Two independent methods (docs/fem-verification.md §3):
 
 * **Kelvin + couple** with the magnets' own (external) field H_ext (closed form,
   :mod:`fem.sources`) and the FE magnetisation M of each steel element:

@@ -52,6 +52,7 @@ def test_mesh_and_sweep_write_load_files(tmp_path):
         total = np.sum(data["q_N_per_m"] * data["ds_mm"] * 1e-3)
         assert total == pytest.approx(r["total_force_N"], rel=1e-4)
         assert r["newton_iterations"] >= 1 and r["unknowns"] > 0
+        assert r["line_search_shortfalls"] == 0  # reported per depth (the manifest)
     assert not list((tmp_path / "forces").glob(".*tmp*"))
 
 

@@ -66,7 +66,7 @@ def test_arc_radius_closed_form_and_limits():
     for delta in (0.0172, 0.0224, 0.0275):
         R = arc_radius(0.15, delta)
         assert R * (1 - math.cos(0.15 / R)) == pytest.approx(delta, rel=1e-10)
-    assert arc_radius(0.15, 0.0275) == pytest.approx(0.404, rel=0.01)  # DESIGN §2
+    assert arc_radius(0.15, 0.0275) == pytest.approx(0.404, rel=0.01)  # delta = R(1 - cos(L/R))
     assert math.isinf(arc_radius(0.1, 0.0))
     with pytest.raises(ValueError, match="arc_tip_deflection_mm"):
         arc_radius(0.15, 0.10)  # more than a quarter circle
