@@ -51,6 +51,14 @@ def _parser() -> argparse.ArgumentParser:
     step("air-check", "the paper's §3.3 in-air bending check")
     sp = step("provenance", "record config, commit, versions and result hashes")
     sp.add_argument("files", type=Path, nargs="*")
+    sp = sub.add_parser("study", help="run a sensitivity or band study (configs/studies/*.toml)")
+    sp.add_argument("--config", type=Path, required=True, help="study file (TOML)")
+    sp.add_argument("--workers", type=int, default=2,
+                    help="local Dask worker processes (0: serial, in this process)")
+    sp.add_argument("--scheduler", help="address of a running Dask scheduler to use instead")
+    sp.add_argument("--out", type=Path, help="output folder (default results/studies/NAME)")
+    sp.add_argument("--cache", type=Path,
+                    help="evaluation cache (default build/studies/NAME/cache)")
     sub.add_parser(
         "tissue", help="tissue characterisation tools (see `tissue --help`)", add_help=False
     )
@@ -58,6 +66,11 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _run(args: argparse.Namespace) -> None:
+    if args.step == "study":
+        from pipeline import study
+
+        study.main(args.config, args.workers, args.scheduler, args.out, args.cache)
+        return
     cfg = load_config(args.config)
     if args.step == "check":
         import json

@@ -1,0 +1,63 @@
+"""Figures of the studies: Morris μ*–σ per diameter, and Table 1's active column as bands."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from pipeline import plotting
+
+
+def morris_figure(rows: Sequence[Sequence[Any]], targets, path: Path) -> None:
+    """One μ*–σ panel per diameter; each input a labelled point (rows of morris.csv)."""
+    n = len(targets)
+    fig, axes = plotting.subplots(1, n, width=plotting.DOUBLE, aspect=0.36, squeeze=False)
+    for ax, (d_mm, _, _) in zip(axes[0], targets, strict=True):
+        mine = [r for r in rows if r[1] == d_mm]
+        for name, _, mu_star, sigma, *_ in mine:
+            ax.plot(mu_star, sigma, "o", color="C0")
+            ax.annotate(name, (mu_star, sigma), fontsize=6, xytext=(3, 2),
+                        textcoords="offset points")
+        top = max([max(r[2], r[3]) for r in mine] + [1e-9])
+        ax.plot([0, top], [0, top], ":", color="0.5", lw=0.8)  # σ = μ*: strongly nonlinear
+        ax.set_xlim(0, top * 1.25)
+        ax.set_ylim(0, top * 1.1)
+        ax.set_title(f"d = {d_mm:.2f} mm")
+        ax.set_xlabel("μ* (mm of tip deflection)")
+    axes[0][0].set_ylabel("σ (mm)")
+    plotting.save(fig, path)
+
+
+def bands_figure(rows: Sequence[Sequence[Any]], convergence, reference: dict, path: Path) -> None:
+    """Left: p05–p95 bands with the median, the experiment and the paper's model per diameter.
+    Right: the band width against the number of samples (convergence check)."""
+    fig, (ax, axc) = plotting.subplots(1, 2, width=plotting.DOUBLE, aspect=0.4)
+    ds = [r[0] for r in rows]
+    xs = range(len(rows))
+    paper = reference.get("paper_active_model_mm")
+    for x, (_, p05, p50, p95, magnet, exp, _) in zip(xs, rows, strict=True):
+        ax.plot([x, x], [p05, p95], "-", color="C0", lw=6, alpha=0.4,
+                label="5–95 % band" if x == 0 else None)
+        ax.plot(x, p50, "_", color="C0", ms=14, mew=2, label="median" if x == 0 else None)
+        ax.annotate(f"{100 * magnet:.0f} % on\nmagnet side", (x, p05), fontsize=6,
+                    xytext=(8, 0), textcoords="offset points", va="center")
+        if exp is not None:
+            ax.plot(x, exp, "kx", ms=6, label="experiment" if x == 0 else None)
+        if paper is not None and len(paper) == len(rows):
+            ax.plot(x, paper[x], "D", color="C3", mfc="none",
+                    label="paper's model" if x == 0 else None)
+    ax.axhline(0.0, color="0.4", lw=0.8)
+    ax.set_xticks(list(xs), [f"{d:.2f}" for d in ds])
+    ax.set_xlim(-0.5, len(rows) - 0.3)
+    ax.set_xlabel("needle diameter (mm)")
+    ax.set_ylabel("active tip deflection (mm)\n+ bevel side, − magnet side")
+    ax.legend(loc="best")
+    for k, d_mm in enumerate(ds):
+        pts = [(r[1], r[5]) for r in convergence if r[0] == d_mm]
+        axc.plot(*zip(*pts, strict=True), "o-", color=f"C{k}", label=f"{d_mm:.2f} mm")
+    axc.set_xscale("log")
+    axc.set_xlabel("samples")
+    axc.set_ylabel("band width p95 − p05 (mm)")
+    axc.legend(loc="best")
+    plotting.save(fig, path)

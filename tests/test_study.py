@@ -1,0 +1,235 @@
+"""The study runner: Morris on a toy with a known ranking, parallel == serial, resume after a
+kill, bad study files, bands with a known output distribution, byte-for-byte reruns."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.stats import norm
+
+from pipeline import paths, study
+from pipeline.__main__ import main as cli
+
+TOY_MORRIS = """
+name = "toy_morris"
+[method]
+name = "morris"
+trajectories = {r}
+levels = 4
+seed = 3
+[model]
+name = "toy"
+coefficients = [3.0, 2.0, 1.0, 0.0]
+interaction = 0.5
+sleep_s = {sleep}
+[[inputs]]
+name = "x1"
+range = [0.0, 1.0]
+reason = "test"
+[[inputs]]
+name = "x2"
+range = [0.0, 1.0]
+reason = "test"
+[[inputs]]
+name = "x3"
+range = [0.0, 1.0]
+reason = "test"
+[[inputs]]
+name = "x4"
+range = [0.0, 1.0]
+reason = "test"
+"""
+
+# y = 3 x1 + 2 x2 with x1 ~ N(0.2, 0.2), x2 ~ N(0, 0.1) (truncated 6 sd out): y ~ N(0.6, 0.4^0.5)
+TOY_BANDS = """
+name = "toy_bands"
+[method]
+name = "bands"
+samples = {n}
+seed = {seed}
+[model]
+name = "toy"
+coefficients = [3.0, 2.0]
+active_exp_mm = 0.5
+[[inputs]]
+name = "x1"
+range = [-1.0, 1.4]
+distribution = "normal"
+mean = 0.2
+sd = 0.2
+reason = "test"
+[[inputs]]
+name = "x2"
+range = [-0.6, 0.6]
+distribution = "normal"
+mean = 0.0
+sd = 0.1
+reason = "test"
+"""
+MEAN, SD = 0.6, 0.4**0.5
+
+
+def write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def run(path: Path, tmp_path: Path, tag: str, workers: int = 0) -> tuple[Path, study.RunInfo]:
+    out, cache = tmp_path / f"out-{tag}", tmp_path / f"cache-{tag}"
+    info = study.run(study.load_study(path), out, cache, workers=workers, figures=False)
+    return out, info
+
+
+def read_morris(out: Path) -> dict[str, tuple[float, float]]:
+    lines = (out / "morris.csv").read_text().splitlines()[1:]
+    return {c[0]: (float(c[2]), float(c[3])) for c in (ln.split(",") for ln in lines)}
+
+
+def test_morris_ranks_the_toy_inputs_as_known(tmp_path):
+    out, info = run(write(tmp_path, TOY_MORRIS.format(r=12, sleep=0)), tmp_path, "a")
+    assert info.samples == 12 * 5
+    m = read_morris(out)
+    # linear inputs: mu* is the coefficient times the range, sigma zero
+    assert m["x2"][0] == pytest.approx(2.0, abs=1e-9) and m["x2"][1] < 1e-9
+    assert m["x3"][0] == pytest.approx(1.0, abs=1e-9) and m["x3"][1] < 1e-9
+    # x1 carries the interaction 0.5 x1 x4: its effect is 3 + 0.5 x4 with x4 in [0, 1]
+    assert 3.0 < m["x1"][0] < 3.5 and m["x1"][1] > 0
+    assert 0.0 < m["x4"][0] < 0.5 and m["x4"][1] > 0
+    ranking = sorted(m, key=lambda k: -m[k][0])
+    assert ranking == ["x1", "x2", "x3", "x4"]
+
+
+@pytest.mark.parametrize("text", [TOY_MORRIS.format(r=6, sleep=0),
+                                  TOY_BANDS.format(n=60, seed=1)], ids=["morris", "bands"])
+def test_parallel_equals_serial(tmp_path, text):
+    path = write(tmp_path, text)
+    serial, _ = run(path, tmp_path, "serial", workers=0)
+    parallel, info = run(path, tmp_path, "dask", workers=2)
+    assert info.computed > 0  # really evaluated on the cluster, not read from a cache
+    files = sorted(p.name for p in serial.glob("*.csv"))
+    assert files and files == sorted(p.name for p in parallel.glob("*.csv"))
+    for name in files:
+        assert (serial / name).read_bytes() == (parallel / name).read_bytes(), name
+
+
+def test_killed_study_resumes_without_recomputing(tmp_path):
+    n_traj = 8  # 40 evaluations of 0.1 s
+    path = write(tmp_path, TOY_MORRIS.format(r=n_traj, sleep=0.1))
+    out, cache = tmp_path / "out", tmp_path / "cache"
+    cmd = [sys.executable, "-m", "pipeline", "study", "--config", str(path), "--workers", "0",
+           "--out", str(out), "--cache", str(cache)]
+    proc = subprocess.Popen(cmd, cwd=paths.ROOT, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while len(list(cache.glob("*.json"))) < 8 and time.monotonic() < deadline:
+            time.sleep(0.05)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    done = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.json")}
+    assert 8 <= len(done) < 40
+    assert not (out / "morris.csv").exists()  # killed before the analysis
+    assert not list(cache.glob(".*"))  # no half-written record left behind
+    info = study.run(study.load_study(path), out, cache, workers=0, figures=False)
+    assert info.cached == sum(1 for _ in range(info.samples)) - info.computed
+    assert info.computed == len(list(cache.glob("*.json"))) - len(done)
+    assert {p.name: p.stat().st_mtime_ns for p in cache.glob("*.json") if p.name in done} == done
+    again = study.run(study.load_study(path), out, cache, workers=0, figures=False)
+    assert again.computed == 0
+    fresh, _ = run(path, tmp_path, "fresh")
+    assert (fresh / "morris.csv").read_bytes() == (out / "morris.csv").read_bytes()
+
+
+BAD = [
+    ('name = "x1"', 'name = "x9"', "unknown input"),
+    ("range = [0.0, 1.0]", "range = [1.0, 1.0]", "empty or inverted"),
+    ("range = [0.0, 1.0]", "range = [1.0, 0.0]", "empty or inverted"),
+    ('name = "morris"', 'name = "sobol_typo"', "unknown method"),
+    ('reason = "test"', 'reason = ""', "reason: required"),
+    ('name = "toy"', 'name = "nosuch"', "unknown model"),
+    ("trajectories = 6", "trajectories = 0", "trajectories"),
+]
+
+
+@pytest.mark.parametrize("old, new, message", BAD)
+def test_bad_study_files_fail_in_one_line_and_write_nothing(tmp_path, capsys, old, new, message):
+    text = TOY_MORRIS.format(r=6, sleep=0).replace(old, new, 1)
+    assert text != TOY_MORRIS.format(r=6, sleep=0)
+    path = write(tmp_path, text)
+    out, cache = tmp_path / "out", tmp_path / "cache"
+    code = cli(["study", "--config", str(path), "--out", str(out), "--cache", str(cache),
+                "--workers", "0"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1 and message in err, err
+    assert not out.exists() and not cache.exists()
+
+
+def test_needle_model_range_outside_what_the_model_accepts(tmp_path):
+    text = TOY_MORRIS.format(r=6, sleep=0).replace('name = "toy"', 'name = "needle"')
+    text = text.replace("coefficients = [3.0, 2.0, 1.0, 0.0]\ninteraction = 0.5\nsleep_s = 0\n",
+                        "")
+    text = text.replace('name = "x1"\nrange = [0.0, 1.0]', 'name = "nu_T"\nrange = [0.3, 0.5]')
+    with pytest.raises(study.ConfigError, match=r"nu_T.*must lie inside"):
+        study.load_study(write(tmp_path, text))
+
+
+def test_band_percentiles_of_a_known_distribution(tmp_path):
+    n = 400
+    out, _ = run(write(tmp_path, TOY_BANDS.format(n=n, seed=7)), tmp_path, "b")
+    header, row = (out / "active_bands.csv").read_text().splitlines()
+    assert header == ",".join(study.BANDS_COLUMNS)
+    _, p05, p50, p95, magnet, exp, inside = row.split(",")
+    for p, got in ((0.05, p05), (0.5, p50), (0.95, p95)):
+        true = norm.ppf(p, MEAN, SD)
+        # standard error of a sample quantile: sqrt(p (1 - p) / n) / f(x_p)
+        se = np.sqrt(p * (1 - p) / n) / norm.pdf(true, MEAN, SD)
+        assert abs(float(got) - true) < 3 * se, (p, got, true, se)
+    prob = norm.cdf(0.0, MEAN, SD)
+    assert abs(float(magnet) - prob) < 3 * np.sqrt(prob * (1 - prob) / n)
+    assert float(exp) == 0.5 and inside == "true"
+    # convergence table ends with the full sample and reproduces the band there
+    last = (out / "convergence.csv").read_text().splitlines()[-1].split(",")
+    assert int(last[1]) == n and float(last[2]) == float(p05)
+    # what to measure next: x1 carries 0.36 / 0.40 of the variance, x2 0.04 / 0.40
+    nxt = {r.split(",")[0]: r.split(",") for r in
+           (out / "measure_next.csv").read_text().splitlines()[1:]}
+    assert float(nxt["x1"][2]) == pytest.approx(0.9, abs=0.1)
+    assert float(nxt["x2"][2]) == pytest.approx(0.1, abs=0.1)
+    assert float(nxt["x1"][6]) > float(nxt["x2"][6])
+
+
+def test_fixed_seed_reproduces_the_csv_byte_for_byte(tmp_path):
+    path = write(tmp_path, TOY_BANDS.format(n=80, seed=11))
+    a, _ = run(path, tmp_path, "a")
+    b, _ = run(path, tmp_path, "b")
+    for name in ("active_bands.csv", "convergence.csv", "measure_next.csv", "samples.csv"):
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+    c, _ = run(write(tmp_path, TOY_BANDS.format(n=80, seed=12), "c.toml"), tmp_path, "c")
+    assert (c / "samples.csv").read_bytes() != (a / "samples.csv").read_bytes()
+
+
+def test_needle_model_keeps_every_sample_on_the_passive_experiments():
+    import needle
+    from pipeline.study_models import MODELS, needle_options
+
+    fits = paths.ROOT / "tests" / "data" / "fits_paper.json"  # the default make's FE fits
+    model = MODELS["needle"]
+    ctx = model.setup({"config": "configs/paper.toml", "fits": str(fits)}, paths.ROOT)
+    x = {"K_T_kN_per_m2": 9.0, "nu_T": 0.45, "increment_mm": 5.0, "beta_deg": 2.0}
+    out = model.evaluate(ctx, x)
+    tissue, opts = needle_options(ctx["cfg"], x)
+    assert opts.increment == pytest.approx(5e-3) and tissue.stiffness == pytest.approx(9e3)
+    for case in ctx["cfg"].cases[:1]:
+        P = out[f"P_d{case.diameter * 1e3:.2f}_mN"] * 1e-3
+        passive = needle.passive_tip(case.diameter, P, tissue, opts)
+        assert passive == pytest.approx(case.passive_exp, rel=1e-6)
