@@ -6,6 +6,7 @@
 #   CONFIG=configs/x.toml make  another study into results/<name>/
 #   make bench                  FE and needle-model benchmarks
 #   make tissue                 tissue characterisation on the synthetic records
+#   make sensitivity | bands    the Morris study and the active prediction bands (long runs)
 #
 # Every output is a real file target; stage stamps (build/<config>/*.json) change
 # only when the config values a stage depends on change, so a config edit rebuilds
@@ -34,10 +35,11 @@ export MKL_NUM_THREADS := 1
 export MPLBACKEND := Agg
 export PYTHONHASHSEED := 0
 
-.PHONY: reproduce all test smoke lint bench bench-fem bench-needle tissue clean distclean venv help
+.PHONY: reproduce all test smoke lint bench bench-fem bench-needle tissue clean distclean venv help \
+        sensitivity bands
 
 help:
-	@sed -n '2,10p' Makefile
+	@sed -n '2,11p' Makefile
 
 venv: $(INSTALLED)
 
@@ -126,4 +128,9 @@ $(OUT)/air_check.json: $(STAMPS)/air.json $(FEM_CODE) pipeline/reduce.py pipelin
 
 $(OUT)/provenance.json: $(FITS) $(MODEL_OUT) $(LOAD_FIGS) $(AIR)
 	$(RUN) provenance --config $(CONFIG) --out $@ $^
+
+# Studies (configs/studies/*.toml, docs/studies.md): Dask evaluations cached in
+# build/studies/, rerun cheaply; they read the paper's FE fits.
+sensitivity bands: $(FITS) | $(INSTALLED)
+	$(RUN) study --config configs/studies/$@.toml
 endif

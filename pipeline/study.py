@@ -252,12 +252,13 @@ def _context_base(study: Study, context: dict, root: Path) -> str:
     }).encode()).hexdigest()
 
 
-def _read_cached(path: Path) -> dict[str, float] | None:
+def _read_cached(path: Path) -> tuple[dict[str, float] | None, float]:
+    """(outputs, seconds the evaluation took) of a cache record, (None, 0) if absent."""
     try:
         rec = json.loads(path.read_text())
     except (FileNotFoundError, json.JSONDecodeError, UnicodeDecodeError):
-        return None  # an unreadable record is recomputed (writes are atomic, so: none)
-    return rec.get("outputs")
+        return None, 0.0  # an unreadable record is recomputed (writes are atomic, so: none)
+    return rec.get("outputs"), float(rec.get("seconds", 0.0))
 
 
 # --------------------------------------------------------------- execution ---
@@ -265,13 +266,16 @@ def _read_cached(path: Path) -> dict[str, float] | None:
 
 @dataclass(frozen=True)
 class RunInfo:
-    """How a run went: evaluations computed now, found in the cache, wall time (s)."""
+    """How a run went: sample rows, distinct points among them (Morris trajectories may
+    revisit a point), distinct evaluations computed now and found in the cache, wall time (s)."""
 
     samples: int
+    distinct: int
     computed: int
     cached: int
     seconds: float
-    eval_seconds: float  # summed time of the evaluations computed now (one core each)
+    eval_seconds: float  # summed time of the distinct evaluations computed now (one core each)
+    mean_eval_seconds: float  # mean time of one distinct evaluation, cached ones included
 
 
 def _timed_evaluate(model_name: str, context: dict, inputs: dict) -> tuple[dict, float]:
@@ -291,7 +295,7 @@ def _progress(total: int, initial: int, desc: str):
     from tqdm import tqdm
 
     return tqdm(total=total, initial=initial, desc=desc, unit="eval", file=sys.stderr,
-                disable=None, mininterval=1.0)
+                mininterval=2.0)
 
 
 def evaluate_all(study: Study, X: np.ndarray, context: dict, cache_dir: Path,
@@ -302,16 +306,18 @@ def evaluate_all(study: Study, X: np.ndarray, context: dict, cache_dir: Path,
     base = _context_base(study, context, root)
     rows = [dict(zip(study.names, map(float, x), strict=True)) for x in X]
     keys = [cache_key(base, r) for r in rows]
-    results: list[dict | None] = [_read_cached(cache_dir / f"{k}.json") for k in keys]
+    records = {k: _read_cached(cache_dir / f"{k}.json") for k in set(keys)}
+    results: list[dict | None] = [records[k][0] for k in keys]
+    seconds = {k: sec for k, (out, sec) in records.items() if out is not None}
     todo = [i for i, r in enumerate(results) if r is None]
     # identical samples (Morris trajectories may repeat a point) are computed once
     first: dict[str, int] = {}
     for i in todo:
         first.setdefault(keys[i], i)
     unique = list(first.values())
-    cached = len(rows) - len(todo)
+    cached = len(set(keys)) - len(unique)
     eval_seconds = 0.0
-    bar = _progress(len(rows), cached, study.name)
+    bar = _progress(len(rows), len(rows) - len(todo), study.name)
     done_keys: dict[str, dict] = {}
     try:
         if unique and workers == 0 and scheduler is None:
@@ -320,18 +326,21 @@ def evaluate_all(study: Study, X: np.ndarray, context: dict, cache_dir: Path,
                 _store(cache_dir, keys[i], rows[i], out, sec)
                 done_keys[keys[i]] = out
                 eval_seconds += sec
+                seconds[keys[i]] = sec
                 bar.update(sum(1 for j in todo if keys[j] == keys[i]))
         elif unique:
             for i, out, sec in _dask_map(study, context, rows, unique, workers, scheduler):
                 _store(cache_dir, keys[i], rows[i], out, sec)
                 done_keys[keys[i]] = out
                 eval_seconds += sec
+                seconds[keys[i]] = sec
                 bar.update(sum(1 for j in todo if keys[j] == keys[i]))
     finally:
         bar.close()
     for i in todo:
         results[i] = done_keys[keys[i]]
-    info = RunInfo(len(rows), len(unique), cached, time.perf_counter() - t0, eval_seconds)
+    info = RunInfo(len(rows), len(set(keys)), len(unique), cached, time.perf_counter() - t0,
+                   eval_seconds, float(np.mean(list(seconds.values()))))
     return results, info  # type: ignore[return-value]
 
 
@@ -487,7 +496,7 @@ def run(study: Study, out_dir: Path, cache_dir: Path, workers: int = 2,
     write_samples(study, X, results, out_dir)
     summary: dict[str, Any] = {
         "study": str(study.path), "method": study.method, "model": study.model.name,
-        "settings": study.settings, "samples": info.samples,
+        "settings": study.settings, "samples": info.samples, "distinct": info.distinct,
         "inputs": [{"name": i.name, "range": [i.low, i.high], "distribution": i.distribution,
                     "mean": i.mean, "sd": i.sd, "reason": i.reason} for i in study.inputs],
     }
@@ -510,6 +519,12 @@ def run(study: Study, out_dir: Path, cache_dir: Path, workers: int = 2,
 
             bands_figure(rows, conv, study.reference, out_dir / "active_bands.png")
     write_json(out_dir / "study.json", summary)
+    # timings apart, so that study.json and the tables are the same bytes on every rerun
+    write_json(out_dir / "timing.json", {
+        "samples": info.samples, "distinct": info.distinct, "computed": info.computed,
+        "cached": info.cached, "workers": "scheduler" if scheduler else workers,
+        "wall_seconds": round(info.seconds, 1),
+        "mean_eval_seconds": round(info.mean_eval_seconds, 3)})
     return info
 
 
@@ -520,8 +535,8 @@ def main(config: Path, workers: int, scheduler: str | None, out: Path | None,
     out_dir = out or paths.RESULTS / "studies" / study.name
     cache_dir = cache or paths.ROOT / "build" / "studies" / study.name / "cache"
     info = run(study, out_dir, cache_dir, workers, scheduler)
-    per = info.eval_seconds / info.computed if info.computed else float("nan")
-    print(f"study {study.name}: {info.samples} evaluations ({info.computed} computed, "
-          f"{info.cached} cached) in {info.seconds:.1f} s; {per:.2f} s of one core per "
-          f"computed evaluation -> {out_dir}", file=sys.stderr)
+    print(f"study {study.name}: {info.samples} samples, {info.distinct} distinct evaluations "
+          f"({info.computed} computed, {info.cached} cached) in {info.seconds:.1f} s; "
+          f"{info.mean_eval_seconds:.2f} s of one core per evaluation -> {out_dir}",
+          file=sys.stderr)
     return info

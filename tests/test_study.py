@@ -140,7 +140,7 @@ def test_killed_study_resumes_without_recomputing(tmp_path):
     assert not (out / "morris.csv").exists()  # killed before the analysis
     assert not list(cache.glob(".*"))  # no half-written record left behind
     info = study.run(study.load_study(path), out, cache, workers=0, figures=False)
-    assert info.cached == sum(1 for _ in range(info.samples)) - info.computed
+    assert info.cached == len(done) and info.computed + info.cached == info.distinct
     assert info.computed == len(list(cache.glob("*.json"))) - len(done)
     assert {p.name: p.stat().st_mtime_ns for p in cache.glob("*.json") if p.name in done} == done
     again = study.run(study.load_study(path), out, cache, workers=0, figures=False)
