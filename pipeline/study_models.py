@@ -118,25 +118,25 @@ _NEEDLE_INPUTS = {
 }
 
 
-def _needle_setup(settings: dict, root: Path) -> dict:
-    import needle
+def _config_setup(settings: dict, root: Path) -> dict:
     from pipeline.config import load_config, resolved
 
-    cfg_path = _rooted(settings["config"], root)
-    fits_path = _rooted(settings["fits"], root)
-    cfg = load_config(cfg_path)
-    missing = [c for c in cfg.cases if c.passive_exp is None]
-    if missing:
+    cfg = load_config(_rooted(settings["config"], root))
+    if any(c.passive_exp is None for c in cfg.cases):
         raise ValueError(f"model.config = {settings['config']!r}: every case needs "
                          "passive_exp_mm (P is recalibrated on it)")
-    fits = [needle.load_fits(fits_path, c.diameter) for c in cfg.cases]
-    return {
-        "cfg": cfg,
-        "fits": fits,
-        # what the cache key must see: the resolved config and the fits' bytes
-        "fingerprint": {"config": resolved(cfg),
-                        "fits_sha256": hashlib.sha256(fits_path.read_bytes()).hexdigest()},
-    }
+    # what the cache key must see: the resolved base config
+    return {"cfg": cfg, "fingerprint": {"config": resolved(cfg)}}
+
+
+def _needle_setup(settings: dict, root: Path) -> dict:
+    import needle
+
+    ctx = _config_setup(settings, root)
+    fits_path = _rooted(settings["fits"], root)
+    ctx["fits"] = [needle.load_fits(fits_path, c.diameter) for c in ctx["cfg"].cases]
+    ctx["fingerprint"]["fits_sha256"] = hashlib.sha256(fits_path.read_bytes()).hexdigest()
+    return ctx
 
 
 def needle_options(cfg, x: dict):
@@ -171,6 +171,50 @@ def active_tips(cfg, tissue, opts, loads) -> dict[str, float]:
     return out
 
 
+def fit_loads(cfg, diameter: float, samples) -> Any:
+    """``needle.FitLoads`` of one diameter from its load distributions, the way the pipeline
+    makes fits.json: :func:`pipeline.reduce.reduce_sweep` to point loads, then
+    :func:`pipeline.fits.fit_diameter` (the ``[loads]`` options of ``cfg``).
+
+    samples : [(depth m, s m (n,), q N/m (n,), ds m (n,) or None)] in increasing depth.
+    """
+    import needle
+    from pipeline.fits import LOADS_COLUMNS, fit_diameter, loads_rows
+    from pipeline.reduce import reduce_sweep
+
+    loads, _ = reduce_sweep(samples, cfg.loads.stage_moment_tol, cfg.loads.end_zone)
+    rows = [dict(zip(LOADS_COLUMNS, r, strict=True)) for r in loads_rows(loads)]
+    e = fit_diameter(rows, round(diameter * 1e3, 6), cfg.loads)
+
+    def coef(stage: str, key: str) -> tuple[float, ...] | None:
+        return None if e[stage] is None else tuple(e[stage][key])
+
+    sw = e["switch_depth_mm"]
+    return needle.FitLoads(
+        diameter=diameter,
+        depth_range=(e["depth_range_mm"][0] * 1e-3, e["depth_range_mm"][1] * 1e-3),
+        switch_depth=None if sw is None else sw * 1e-3,
+        stage1_F=coef("stage1", "F_mN"), stage2_F1=coef("stage2", "F1_mN"),
+        stage2_F2=coef("stage2", "F2_mN"), stage2_X1=coef("stage2", "X1_mm"))
+
+
+def steel_curve(js: float, chi0: float) -> Any:
+    """``fem.SteelCurve`` of the Langevin law with saturation ``js`` (T) and initial
+    susceptibility ``chi0``, built in memory by the same function that wrote the shipped
+    curve (scripts/fem_make_bh_curve.py, where its source and assumptions are given)."""
+    import importlib.util
+
+    from fem import SteelCurve
+    from pipeline import paths
+
+    spec = importlib.util.spec_from_file_location(
+        "fem_make_bh_curve", paths.ROOT / "scripts" / "fem_make_bh_curve.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    h, b = mod.langevin_curve(js, chi0)
+    return SteelCurve(h, b, name=f"langevin Js={js:g} T chi0={chi0:g}")
+
+
 def _needle_evaluate(ctx: dict, x: dict) -> dict[str, float]:
     cfg = ctx["cfg"]
     tissue, opts = needle_options(cfg, x)
@@ -194,7 +238,106 @@ NEEDLE = Model(
     about="the insertion model with fixed FE fits; P recalibrated per sample on passive data",
 )
 
-MODELS: dict[str, Model] = {m.name: m for m in (TOY, NEEDLE)}
+# -------------------------------------------------------------------- wire ---
+# The whole chain per sample: magnet loads from the thin-wire solver (fem.wire) on the FE
+# stage's needle (the arc through the measured active deflection), reduced and fitted
+# exactly as `make` does (pipeline.reduce, pipeline.fits), then the needle model as above.
+# The magnets' free-space field is built once per study (the recoil-permeability moment
+# method takes seconds) and translated for each sample's datums: the field of a moved
+# magnet at a point is the field of the unmoved one at the point moved back, exactly.
+
+_WIRE_INPUTS = {
+    **_NEEDLE_INPUTS,
+    "magnet_x_mm": (-_INF, _INF),
+    "offset_mm": (0.0, _INF),
+    "Js_T": (0.0, 3.0),
+    "chi0": (0.0, 1e5),
+}
+
+
+@dataclass(frozen=True)
+class ShiftedField:
+    """``field``'s H and ∇H for sources translated by ``delta`` (m, shape (3,))."""
+
+    field: Any
+    delta: tuple[float, float, float]
+
+    def field_and_gradient(self, points):
+        import numpy as np
+
+        return self.field.field_and_gradient(np.asarray(points, float) - np.asarray(self.delta))
+
+
+def _wire_setup(settings: dict, root: Path) -> dict:
+    from fem import magnets_bounding_box
+    from fem.sources import magnet_source
+
+    ctx = _config_setup(settings, root)
+    cfg = ctx["cfg"]
+    fem = dataclasses.replace(cfg.fem, solver="wire")
+    lo, _ = magnets_bounding_box(cfg.magnets)
+    ctx.update(
+        fem=fem,
+        source=magnet_source(tuple(cfg.magnets), tuple(fem.source_cells)),
+        base_near_edge=(float(lo[0]), float(lo[1])),  # (x of the near edge, y of the near face)
+    )
+    ctx["fingerprint"] = {**ctx["fingerprint"], "solver": "wire",
+                          "mode": "measured arc (FE stage's needle)"}
+    return ctx
+
+
+def wire_loads(ctx: dict, x: dict) -> list:
+    """Per case of ``ctx["cfg"]``: the fitted point loads (``needle.FitLoads``) of the
+    wire solver with the sample's magnet datums and B–H curve."""
+    from fem import wire
+    from pipeline.fem_stage import needle_arc
+
+    cfg, fem = ctx["cfg"], ctx["fem"]
+    x0, y0 = ctx["base_near_edge"]
+    delta = (x.get("magnet_x_mm", x0 * 1e3) * 1e-3 - x0,
+             x.get("offset_mm", y0 * 1e3) * 1e-3 - y0, 0.0)
+    magnets = tuple(m.moved(delta) for m in cfg.magnets)
+    field = ShiftedField(ctx["source"], delta)
+    if "Js_T" in x or "chi0" in x:
+        material = steel_curve(x.get("Js_T", 2.0), x.get("chi0", 100.0))
+    else:
+        from fem import needle_material
+
+        material = needle_material(fem.bh_curve, fem.linear_mur)
+    out = []
+    for case in cfg.cases:
+        arc = needle_arc(cfg, case)
+        state = wire.prepare(magnets, arc, fem, material, field=field)
+        samples = []
+        for depth in arc.cuts:
+            res = wire.solve_depth(None, arc, float(depth), fem, state=state)
+            s, ds, cols = res.table()
+            samples.append((res.depth, s, cols["q_N_per_m"], ds))
+        out.append(fit_loads(cfg, case.diameter, samples))
+    return out
+
+
+def _wire_evaluate(ctx: dict, x: dict) -> dict[str, float]:
+    cfg = ctx["cfg"]
+    tissue, opts = needle_options(cfg, x)
+    return active_tips(cfg, tissue, opts, wire_loads(ctx, x))
+
+
+WIRE = Model(
+    name="wire",
+    inputs=_WIRE_INPUTS,
+    settings={"config": "configs/paper.toml"},
+    setup=_wire_setup,
+    evaluate=_wire_evaluate,
+    targets=_needle_targets,
+    code=(*NEEDLE.code, "scripts/fem_make_bh_curve.py", "pipeline/fem_stage.py",
+          "pipeline/reduce.py", "pipeline/fits.py", "fem/wire.py", "fem/sources.py",
+          "fem/loads.py", "fem/materials.py", "fem/settings.py", "fem/geometry.py",
+          "fem/study.py"),
+    about="wire-solver loads on the measured arc -> reduction -> fits -> needle model",
+)
+
+MODELS: dict[str, Model] = {m.name: m for m in (TOY, NEEDLE, WIRE)}
 
 
 def _rooted(path: str, root: Path) -> Path:

@@ -4,6 +4,7 @@ kill, bad study files, bands with a known output distribution, byte-for-byte rer
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -233,3 +234,95 @@ def test_needle_model_keeps_every_sample_on_the_passive_experiments():
         P = out[f"P_d{case.diameter * 1e3:.2f}_mN"] * 1e-3
         passive = needle.passive_tip(case.diameter, P, tissue, opts)
         assert passive == pytest.approx(case.passive_exp, rel=1e-6)
+
+
+def _synthetic_sweep(depths):
+    """q(s) per depth: a pull bump at 50 mm and, past 60 mm, a repulsive tip region."""
+    out = []
+    for L in depths:
+        s = np.linspace(0.5e-3, L - 0.5e-3, int(round(L / 1e-3)))
+        q = 2.0 * np.exp(-(((s - 0.05) / 0.01) ** 2)) + 0.3
+        if L > 0.06:
+            q = q - 4.0 * np.exp(-(((s - L) / 0.004) ** 2))
+        out.append((L, s, q, np.full(s.size, 1e-3)))
+    return out
+
+
+def test_in_memory_fits_match_the_pipeline_files(tmp_path):
+    """The wire evaluation reduces and fits in memory; the make path writes loads CSVs and
+    fits.json. Both must give the same actuation (to the CSVs' 6 significant digits)."""
+    import needle
+    from pipeline.config import load_config
+    from pipeline.fits import LOADS_COLUMNS, loads_rows
+    from pipeline.io import write_csv
+    from pipeline.reduce import reduce_sweep
+    from pipeline.stages import run_fits
+    from pipeline.study_models import fit_loads
+
+    cfg = load_config(paths.DEFAULT_CONFIG)
+    d = cfg.cases[0].diameter
+    samples = _synthetic_sweep([k * 0.01 for k in range(1, 16)])
+    mem = fit_loads(cfg, d, samples)
+    loads, switch = reduce_sweep(samples, cfg.loads.stage_moment_tol, cfg.loads.end_zone)
+    assert 0.06 < switch <= 0.08  # both stages are exercised
+    csv = tmp_path / f"{paths.diameter_tag(d)}.csv"
+    write_csv(csv, LOADS_COLUMNS, loads_rows(loads))
+    run_fits(cfg, [csv], tmp_path / "fits.json")
+    ref = needle.load_fits(tmp_path / "fits.json", d)
+    assert mem.switch_depth == ref.switch_depth and mem.depth_range == ref.depth_range
+    for depth in np.linspace(0.005, 0.15, 30):
+        (xa, fa), (xb, fb) = mem(depth), ref(depth)
+        np.testing.assert_allclose(xa, xb, rtol=1e-5)
+        np.testing.assert_allclose(fa, fb, rtol=1e-4, atol=1e-7)
+
+
+def test_in_memory_bh_curve_is_the_shipped_one_at_its_parameters():
+    from fem import needle_material
+    from pipeline.study_models import steel_curve
+
+    shipped = needle_material("music_wire")
+    mine = steel_curve(2.0, 100.0)
+    np.testing.assert_allclose(mine.h, shipped.h, rtol=1e-7)
+    np.testing.assert_allclose(mine.b, shipped.b, rtol=1e-7)
+    softer = steel_curve(1.8, 50.0)
+    h = np.array([1e3, 1e4, 1e6])
+    assert np.all(softer.flux_density(h) < mine.flux_density(h))
+
+
+def test_shifted_source_is_the_moved_magnets_field():
+    from fem.sources import magnet_source
+    from pipeline.config import load_config
+    from pipeline.study_models import ShiftedField
+
+    magnets = tuple(load_config(paths.DEFAULT_CONFIG).magnets)
+    delta = (0.013, 0.004, 0.0)
+    cells = (2, 2, 2)
+    moved = magnet_source(tuple(m.moved(delta) for m in magnets), cells)
+    shifted = ShiftedField(magnet_source(magnets, cells), delta)
+    pts = np.c_[np.linspace(0.0, 0.15, 7), np.linspace(0.0, -0.02, 7), np.zeros(7)]
+    (h1, g1), (h2, g2) = moved.field_and_gradient(pts), shifted.field_and_gradient(pts)
+    np.testing.assert_allclose(h2, h1, rtol=1e-9, atol=1e-6 * np.abs(h1).max())
+    np.testing.assert_allclose(g2, g1, rtol=1e-6, atol=1e-6 * np.abs(g1).max())
+
+
+def test_wire_model_agrees_with_the_fe_fits_at_the_config_values(tmp_path):
+    """Two independent load paths, the same prediction: the wire solver's chain per sample
+    against the needle model fed with the default make's FE fits (0.64 mm needle)."""
+    from pipeline.study_models import MODELS
+
+    text = paths.DEFAULT_CONFIG.read_text()
+    # keep the last [[cases]] table only
+    head, *cases = text.split("\n[[cases]]\n")
+    assert len(cases) == 3
+    cfg = tmp_path / "one_case.toml"
+    one = head + "\n[[cases]]\n" + cases[-1]
+    one = re.sub(r"\n\[fig10\]\n(?:[^\n\[#][^\n]*\n)*", "\n", one)  # its 0.38 mm needle is gone
+    cfg.write_text(one)
+    x = {"K_T_kN_per_m2": 4.83, "nu_T": 0.49, "beta_deg": 0.85}
+    fits = paths.ROOT / "tests" / "data" / "fits_paper.json"
+    fe = MODELS["needle"].setup({"config": str(cfg), "fits": str(fits)}, paths.ROOT)
+    wire = MODELS["wire"].setup({"config": str(cfg)}, paths.ROOT)
+    a = MODELS["needle"].evaluate(fe, x)["tip_d0.64_mm"]
+    b = MODELS["wire"].evaluate(wire, {**x, "magnet_x_mm": 20.0, "offset_mm": 14.0,
+                                       "Js_T": 2.0, "chi0": 100.0})["tip_d0.64_mm"]
+    assert a < -25 and b == pytest.approx(a, rel=0.03)
