@@ -42,7 +42,7 @@ METHODS = {
     "morris": {"trajectories": None, "levels": 4, "seed": None},
     "bands": {"samples": None, "seed": None},
 }
-DISTRIBUTIONS = ("uniform", "normal")
+DISTRIBUTIONS = ("uniform", "loguniform", "normal")
 _INPUT_KEYS = {"name", "range", "reason", "distribution", "mean", "sd"}
 _TOP_KEYS = {"name", "method", "model", "inputs", "reference"}
 #: percentiles of the band (%)
@@ -65,6 +65,8 @@ class StudyInput:
         """(bounds, dist) in SALib's problem format; a normal is truncated to the range."""
         if self.distribution == "normal":
             return [self.low, self.high, self.mean, self.sd], "truncnorm"
+        if self.distribution == "loguniform":
+            return [self.low, self.high], "logunif"
         return [self.low, self.high], "unif"
 
 
@@ -141,6 +143,9 @@ def _input(model: Model, i: int, raw: Any, method: str) -> StudyInput:
     if method == "morris" and dist != "uniform":
         raise ConfigError(f"{where}.distribution = {dist!r}: Morris screening samples the "
                           "range uniformly (use method 'bands' for distributions)")
+    if dist == "loguniform" and low <= 0:
+        raise ConfigError(f"{where}.range = [{low:g}, {high:g}]: a log-uniform input needs "
+                          "low > 0")
     mean = sd = None
     if dist == "normal":
         mean = _number(f"{where}.mean", raw.get("mean"))
@@ -258,7 +263,7 @@ def _read_cached(path: Path) -> tuple[dict[str, float] | None, float]:
         rec = json.loads(path.read_text())
     except (FileNotFoundError, json.JSONDecodeError, UnicodeDecodeError):
         return None, 0.0  # an unreadable record is recomputed (writes are atomic, so: none)
-    return rec.get("outputs"), float(rec.get("seconds", 0.0))
+    return rec.get("outputs"), float(rec.get("cpu_seconds", math.nan))
 
 
 # --------------------------------------------------------------- execution ---
@@ -274,21 +279,22 @@ class RunInfo:
     computed: int
     cached: int
     seconds: float
-    eval_seconds: float  # summed time of the distinct evaluations computed now (one core each)
-    mean_eval_seconds: float  # mean time of one distinct evaluation, cached ones included
+    eval_seconds: float  # CPU seconds of the distinct evaluations computed now
+    mean_eval_seconds: float  # mean CPU seconds of one distinct evaluation (cached included)
 
 
 def _timed_evaluate(model_name: str, context: dict, inputs: dict) -> tuple[dict, float]:
+    """One evaluation and the CPU seconds it took (its cost, whatever else runs beside it)."""
     from pipeline.study_models import evaluate
 
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     out = evaluate(model_name, context, inputs)
-    return out, time.perf_counter() - t0
+    return out, time.process_time() - t0
 
 
 def _store(cache_dir: Path, key: str, inputs: dict, outputs: dict, seconds: float) -> None:
     write_json(cache_dir / f"{key}.json", {"inputs": inputs, "outputs": outputs,
-                                           "seconds": round(seconds, 3)})
+                                           "cpu_seconds": round(seconds, 3)})
 
 
 def _progress(total: int, initial: int, desc: str):
@@ -340,8 +346,13 @@ def evaluate_all(study: Study, X: np.ndarray, context: dict, cache_dir: Path,
     for i in todo:
         results[i] = done_keys[keys[i]]
     info = RunInfo(len(rows), len(set(keys)), len(unique), cached, time.perf_counter() - t0,
-                   eval_seconds, float(np.mean(list(seconds.values()))))
+                   eval_seconds, _mean_finite(list(seconds.values())))
     return results, info  # type: ignore[return-value]
+
+
+def _mean_finite(values: list[float]) -> float:
+    finite = [v for v in values if math.isfinite(v)]
+    return float(np.mean(finite)) if finite else math.nan
 
 
 def _dask_map(study: Study, context: dict, rows: list[dict], todo: list[int], workers: int,
@@ -356,7 +367,7 @@ def _dask_map(study: Study, context: dict, rows: list[dict], todo: list[int], wo
         for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
             os.environ.setdefault(var, "1")  # inherited by the worker processes
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               dashboard_address=":0", silence_logs=logging.ERROR)
         client = Client(cluster)
     else:
         client = Client(scheduler)
@@ -488,7 +499,8 @@ def run(study: Study, out_dir: Path, cache_dir: Path, workers: int = 2,
     """Sample, evaluate (cached, on Dask or serially), analyse and write the study."""
     if workers < 0:
         raise ValueError(f"--workers = {workers}: must be >= 0 (0 = serial, in this process)")
-    context = study.model.setup(study.model_settings, root)  # may raise a one-line error
+    bounds = {i.name: (i.low, i.high) for i in study.inputs}
+    context = study.model.setup(study.model_settings, root, bounds)  # may raise, one line
     targets = study.model.targets(context)
     X = sample(study)
     cache_dir.mkdir(parents=True, exist_ok=True)
@@ -524,7 +536,7 @@ def run(study: Study, out_dir: Path, cache_dir: Path, workers: int = 2,
         "samples": info.samples, "distinct": info.distinct, "computed": info.computed,
         "cached": info.cached, "workers": "scheduler" if scheduler else workers,
         "wall_seconds": round(info.seconds, 1),
-        "mean_eval_seconds": round(info.mean_eval_seconds, 3)})
+        "mean_eval_cpu_seconds": round(info.mean_eval_seconds, 3)})
     return info
 
 
@@ -537,6 +549,6 @@ def main(config: Path, workers: int, scheduler: str | None, out: Path | None,
     info = run(study, out_dir, cache_dir, workers, scheduler)
     print(f"study {study.name}: {info.samples} samples, {info.distinct} distinct evaluations "
           f"({info.computed} computed, {info.cached} cached) in {info.seconds:.1f} s; "
-          f"{info.mean_eval_seconds:.2f} s of one core per evaluation -> {out_dir}",
+          f"{info.mean_eval_seconds:.2f} CPU s per evaluation -> {out_dir}",
           file=sys.stderr)
     return info

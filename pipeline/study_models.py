@@ -3,8 +3,9 @@
 A model declares the inputs it understands (name with its unit, the range it accepts),
 the settings its ``[model]`` table may hold, and two functions:
 
-* ``setup(settings, root) -> context``: everything fixed over the study (base config,
-  fits, ...), built once in the client and shipped to the workers; it must pickle;
+* ``setup(settings, root, bounds) -> context``: everything fixed over the study (base
+  config, fits, ...), built once in the client and shipped to the workers; it must
+  pickle; ``bounds`` are the sampled inputs' ranges ({name: (low, high)});
 * ``evaluate(context, inputs) -> {output name: value}``: one evaluation, a pure function
   of its arguments (the study runner caches and parallelises it).
 
@@ -21,6 +22,7 @@ of studies; this module is glue, like the rest of pipeline/.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import math
 import time
@@ -43,7 +45,7 @@ class Model:
     inputs: dict[str, tuple[float, float]]
     #: allowed [model] keys -> their default (None: required)
     settings: dict[str, Any]
-    setup: Callable[[dict, Path], dict]
+    setup: Callable[[dict, Path, dict], dict]
     evaluate: Callable[[dict, dict], dict[str, float]]
     targets: Callable[[dict], list[tuple[float, str, float | None]]]
     #: source files whose text goes into the cache key (paths from the repository root)
@@ -64,7 +66,7 @@ def tip_name(diameter_mm: float) -> str:
 _TOY_INPUTS = {f"x{k}": (-_INF, _INF) for k in range(1, 7)}
 
 
-def _toy_setup(settings: dict, root: Path) -> dict:
+def _toy_setup(settings: dict, root: Path, bounds: dict | None = None) -> dict:
     coef = settings["coefficients"]
     if not (isinstance(coef, list) and coef and all(isinstance(c, int | float) for c in coef)):
         raise ValueError("model.coefficients: must be a non-empty list of numbers")
@@ -129,7 +131,7 @@ def _config_setup(settings: dict, root: Path) -> dict:
     return {"cfg": cfg, "fingerprint": {"config": resolved(cfg)}}
 
 
-def _needle_setup(settings: dict, root: Path) -> dict:
+def _needle_setup(settings: dict, root: Path, bounds: dict | None = None) -> dict:
     import needle
 
     ctx = _config_setup(settings, root)
@@ -242,9 +244,10 @@ NEEDLE = Model(
 # The whole chain per sample: magnet loads from the thin-wire solver (fem.wire) on the FE
 # stage's needle (the arc through the measured active deflection), reduced and fitted
 # exactly as `make` does (pipeline.reduce, pipeline.fits), then the needle model as above.
-# The magnets' free-space field is built once per study (the recoil-permeability moment
-# method takes seconds) and translated for each sample's datums: the field of a moved
-# magnet at a point is the field of the unmoved one at the point moved back, exactly.
+# The magnets' free-space field is tabulated once per study in the needle's plane (the
+# recoil-permeability moment method takes seconds per needle) and translated for each
+# sample's datums: the field of a moved magnet at a point is the field of the unmoved one
+# at the point moved back.
 
 _WIRE_INPUTS = {
     **_NEEDLE_INPUTS,
@@ -255,34 +258,84 @@ _WIRE_INPUTS = {
 }
 
 
-@dataclass(frozen=True)
-class ShiftedField:
-    """``field``'s H and ∇H for sources translated by ``delta`` (m, shape (3,))."""
+#: Grid spacing (m) of the tabulated source field in the needle's plane: bicubic
+#: interpolation on it is within 1e-4 of the exact field (tests/test_study.py).
+PLANE_SPACING = 1.5e-3
 
-    field: Any
-    delta: tuple[float, float, float]
+
+@dataclass(frozen=True)
+class PlaneField:
+    """The magnets' H and ∇H tabulated on a grid of the needle's plane z = 0 and
+    interpolated by bicubic splines; ``delta`` (m) translates the magnets.
+
+    x, y : (nx,), (ny,) m; values : (nx, ny, 12), H (A/m) then ∇H (A/m², row-major).
+    The exact field is tabulated once per study (it takes seconds to minutes for the
+    recoil-permeability cells); each sample then costs an interpolation.
+    """
+
+    x: Any
+    y: Any
+    values: Any
+    delta: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @classmethod
+    def build(cls, field, x_range, y_range, spacing: float = PLANE_SPACING) -> PlaneField:
+        import numpy as np
+
+        x = np.arange(x_range[0] - 2 * spacing, x_range[1] + 3 * spacing, spacing)
+        y = np.arange(y_range[0] - 2 * spacing, y_range[1] + 3 * spacing, spacing)
+        X, Y = np.meshgrid(x, y, indexing="ij")
+        H, g = field.field_and_gradient(np.c_[X.ravel(), Y.ravel(), np.zeros(X.size)])
+        values = np.concatenate([H, g.reshape(-1, 9)], axis=1).reshape(x.size, y.size, 12)
+        return cls(x, y, values)
+
+    def moved(self, delta) -> PlaneField:
+        return dataclasses.replace(self, delta=tuple(float(v) for v in delta))
+
+    @functools.cached_property
+    def _splines(self):
+        from scipy.interpolate import RectBivariateSpline
+
+        return [RectBivariateSpline(self.x, self.y, self.values[:, :, k]) for k in range(12)]
 
     def field_and_gradient(self, points):
         import numpy as np
 
-        return self.field.field_and_gradient(np.asarray(points, float) - np.asarray(self.delta))
+        p = np.asarray(points, float) - np.asarray(self.delta)
+        if np.any(np.abs(p[:, 2]) > 1e-12):
+            raise ValueError("PlaneField: points must lie in the plane z = 0")
+        if (p[:, 0].min() < self.x[0] or p[:, 0].max() > self.x[-1]
+                or p[:, 1].min() < self.y[0] or p[:, 1].max() > self.y[-1]):
+            raise ValueError("PlaneField: a needle point lies outside the tabulated plane")
+        v = np.stack([s.ev(p[:, 0], p[:, 1]) for s in self._splines], axis=1)
+        return v[:, :3], v[:, 3:].reshape(-1, 3, 3)
 
 
-def _wire_setup(settings: dict, root: Path) -> dict:
+def _wire_setup(settings: dict, root: Path, bounds: dict | None = None) -> dict:
+    import numpy as np
+
     from fem import magnets_bounding_box
     from fem.sources import magnet_source
+    from pipeline.fem_stage import needle_arc
 
+    bounds = bounds or {}
     ctx = _config_setup(settings, root)
     cfg = ctx["cfg"]
     fem = dataclasses.replace(cfg.fem, solver="wire")
     lo, _ = magnets_bounding_box(cfg.magnets)
-    ctx.update(
-        fem=fem,
-        source=magnet_source(tuple(cfg.magnets), tuple(fem.source_cells)),
-        base_near_edge=(float(lo[0]), float(lo[1])),  # (x of the near edge, y of the near face)
-    )
+    x0, y0 = float(lo[0]), float(lo[1])  # the near edge's x, the near face's y
+    dx = [v * 1e-3 - x0 for v in bounds.get("magnet_x_mm", (x0 * 1e3, x0 * 1e3))]
+    dy = [v * 1e-3 - y0 for v in bounds.get("offset_mm", (y0 * 1e3, y0 * 1e3))]
+    pts = np.concatenate([needle_arc(cfg, c).points(np.linspace(0, cfg.sweep.arc_length, 301))
+                          for c in cfg.cases])
+    x_range = (pts[:, 0].min() - max(dx), pts[:, 0].max() - min(dx))
+    y_range = (pts[:, 1].min() - max(dy), pts[:, 1].max() - min(dy))
+    source = magnet_source(tuple(cfg.magnets), tuple(fem.source_cells))
+    ctx.update(fem=fem, base_near_edge=(x0, y0),
+               plane=PlaneField.build(source, x_range, y_range))
     ctx["fingerprint"] = {**ctx["fingerprint"], "solver": "wire",
-                          "mode": "measured arc (FE stage's needle)"}
+                          "mode": "measured arc (FE stage's needle)",
+                          "plane": [list(x_range), list(y_range), PLANE_SPACING]}
     return ctx
 
 
@@ -297,7 +350,7 @@ def wire_loads(ctx: dict, x: dict) -> list:
     delta = (x.get("magnet_x_mm", x0 * 1e3) * 1e-3 - x0,
              x.get("offset_mm", y0 * 1e3) * 1e-3 - y0, 0.0)
     magnets = tuple(m.moved(delta) for m in cfg.magnets)
-    field = ShiftedField(ctx["source"], delta)
+    field = ctx["plane"].moved(delta)
     if "Js_T" in x or "chi0" in x:
         material = steel_curve(x.get("Js_T", 2.0), x.get("chi0", 100.0))
     else:

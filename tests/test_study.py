@@ -225,7 +225,7 @@ def test_needle_model_keeps_every_sample_on_the_passive_experiments():
 
     fits = paths.ROOT / "tests" / "data" / "fits_paper.json"  # the default make's FE fits
     model = MODELS["needle"]
-    ctx = model.setup({"config": "configs/paper.toml", "fits": str(fits)}, paths.ROOT)
+    ctx = model.setup({"config": "configs/paper.toml", "fits": str(fits)}, paths.ROOT, {})
     x = {"K_T_kN_per_m2": 9.0, "nu_T": 0.45, "increment_mm": 5.0, "beta_deg": 2.0}
     out = model.evaluate(ctx, x)
     tissue, opts = needle_options(ctx["cfg"], x)
@@ -289,20 +289,23 @@ def test_in_memory_bh_curve_is_the_shipped_one_at_its_parameters():
     assert np.all(softer.flux_density(h) < mine.flux_density(h))
 
 
-def test_shifted_source_is_the_moved_magnets_field():
+def test_tabulated_plane_field_is_the_moved_magnets_field():
     from fem.sources import magnet_source
     from pipeline.config import load_config
-    from pipeline.study_models import ShiftedField
+    from pipeline.study_models import PlaneField
 
     magnets = tuple(load_config(paths.DEFAULT_CONFIG).magnets)
     delta = (0.013, 0.004, 0.0)
     cells = (2, 2, 2)
-    moved = magnet_source(tuple(m.moved(delta) for m in magnets), cells)
-    shifted = ShiftedField(magnet_source(magnets, cells), delta)
-    pts = np.c_[np.linspace(0.0, 0.15, 7), np.linspace(0.0, -0.02, 7), np.zeros(7)]
-    (h1, g1), (h2, g2) = moved.field_and_gradient(pts), shifted.field_and_gradient(pts)
-    np.testing.assert_allclose(h2, h1, rtol=1e-9, atol=1e-6 * np.abs(h1).max())
-    np.testing.assert_allclose(g2, g1, rtol=1e-6, atol=1e-6 * np.abs(g1).max())
+    exact = magnet_source(tuple(m.moved(delta) for m in magnets), cells)
+    plane = PlaneField.build(magnet_source(magnets, cells), (-0.02, 0.15), (-0.035, 0.0))
+    rng = np.random.default_rng(1)
+    pts = np.c_[rng.uniform(0.0, 0.16, 200), rng.uniform(-0.03, 0.004, 200), np.zeros(200)]
+    (h1, g1), (h2, g2) = exact.field_and_gradient(pts), plane.moved(delta).field_and_gradient(pts)
+    np.testing.assert_allclose(h2, h1, rtol=0, atol=1e-4 * np.abs(h1).max())
+    np.testing.assert_allclose(g2, g1, rtol=0, atol=1e-4 * np.abs(g1).max())
+    with pytest.raises(ValueError, match="outside the tabulated plane"):
+        plane.field_and_gradient(np.array([[0.3, 0.0, 0.0]]))
 
 
 def test_wire_model_agrees_with_the_fe_fits_at_the_config_values(tmp_path):
@@ -320,8 +323,8 @@ def test_wire_model_agrees_with_the_fe_fits_at_the_config_values(tmp_path):
     cfg.write_text(one)
     x = {"K_T_kN_per_m2": 4.83, "nu_T": 0.49, "beta_deg": 0.85}
     fits = paths.ROOT / "tests" / "data" / "fits_paper.json"
-    fe = MODELS["needle"].setup({"config": str(cfg), "fits": str(fits)}, paths.ROOT)
-    wire = MODELS["wire"].setup({"config": str(cfg)}, paths.ROOT)
+    fe = MODELS["needle"].setup({"config": str(cfg), "fits": str(fits)}, paths.ROOT, {})
+    wire = MODELS["wire"].setup({"config": str(cfg)}, paths.ROOT, {})
     a = MODELS["needle"].evaluate(fe, x)["tip_d0.64_mm"]
     b = MODELS["wire"].evaluate(wire, {**x, "magnet_x_mm": 20.0, "offset_mm": 14.0,
                                        "Js_T": 2.0, "chi0": 100.0})["tip_d0.64_mm"]
