@@ -2,10 +2,11 @@
 
 ``python -m pipeline study --config configs/studies/<x>.toml [--scheduler ADDRESS]
 [--workers N]`` reads a study file (TOML; docs/studies.md), validates it completely
-before anything is written, draws the samples (SALib: Morris trajectories for
-``method = "morris"``, a Latin hypercube over the stated distributions for
-``method = "bands"``), evaluates the model of :mod:`pipeline.study_models` at every
-sample, and writes the analysis to ``results/studies/<name>/``.
+before anything is written, draws the samples (SALib's Morris trajectories for
+``method = "morris"``; for ``method = "bands"``, independent draws from the stated
+distributions, mapped by SALib's ``scale_samples``), evaluates the model of
+:mod:`pipeline.study_models` at every sample, and writes the analysis to
+``results/studies/<name>/``.
 
 Execution: a Dask ``distributed`` LocalCluster (processes, one thread each) by default,
 a running scheduler with ``--scheduler``, or in this process with ``--workers 0``.
@@ -230,9 +231,14 @@ def sample(study: Study) -> np.ndarray:
         s = study.settings
         return morris.sample(study.problem(), s["trajectories"], num_levels=s["levels"],
                              seed=s["seed"])
-    from SALib.sample import latin
+    # Plain Monte Carlo, not a Latin hypercube: the first n rows of a sample of N are the
+    # sample of n with the same seed, so the band can be recomputed on any prefix (the
+    # convergence check) and a study stopped early still holds a valid sample.
+    from SALib.util import scale_samples
 
-    return latin.sample(study.problem(), study.settings["samples"], seed=study.settings["seed"])
+    rng = np.random.default_rng(study.settings["seed"])
+    unit = rng.random((study.settings["samples"], len(study.inputs)))
+    return scale_samples(unit, study.problem())
 
 
 # ------------------------------------------------------------------- cache ---

@@ -30,23 +30,8 @@ name = "toy"
 coefficients = [3.0, 2.0, 1.0, 0.0]
 interaction = 0.5
 sleep_s = {sleep}
-[[inputs]]
-name = "x1"
-range = [0.0, 1.0]
-reason = "test"
-[[inputs]]
-name = "x2"
-range = [0.0, 1.0]
-reason = "test"
-[[inputs]]
-name = "x3"
-range = [0.0, 1.0]
-reason = "test"
-[[inputs]]
-name = "x4"
-range = [0.0, 1.0]
-reason = "test"
-"""
+""" + "".join(f'[[inputs]]\nname = "x{k}"\nrange = [0.0, 1.0]\nreason = "test"\n'
+              for k in range(1, 5))
 
 # y = 3 x1 + 2 x2 with x1 ~ N(0.2, 0.2), x2 ~ N(0, 0.1) (truncated 6 sd out): y ~ N(0.6, 0.4^0.5)
 TOY_BANDS = """
@@ -215,6 +200,10 @@ def test_fixed_seed_reproduces_the_csv_byte_for_byte(tmp_path):
     b, _ = run(path, tmp_path, "b")
     for name in ("active_bands.csv", "convergence.csv", "measure_next.csv", "samples.csv"):
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
+    # a prefix of the sample is the smaller sample with the same seed (plain Monte Carlo)
+    small = study.sample(study.load_study(write(tmp_path, TOY_BANDS.format(n=30, seed=11),
+                                                "small.toml")))
+    np.testing.assert_array_equal(study.sample(study.load_study(path))[:30], small)
     c, _ = run(write(tmp_path, TOY_BANDS.format(n=80, seed=12), "c.toml"), tmp_path, "c")
     assert (c / "samples.csv").read_bytes() != (a / "samples.csv").read_bytes()
 
