@@ -31,7 +31,7 @@ def morris_figure(rows: Sequence[Sequence[Any]], targets, path: Path) -> None:
 
 def bands_figure(rows: Sequence[Sequence[Any]], convergence, reference: dict, path: Path) -> None:
     """Left: p05–p95 bands with the median, the experiment and the paper's model per diameter.
-    Right: the band width against the number of samples (convergence check)."""
+    Right: the percentiles from the first n samples (convergence check)."""
     fig, (ax, axc) = plotting.subplots(1, 2, width=plotting.DOUBLE, aspect=0.4)
     ds = [r[0] for r in rows]
     xs = range(len(rows))
@@ -54,10 +54,16 @@ def bands_figure(rows: Sequence[Sequence[Any]], convergence, reference: dict, pa
     ax.set_ylabel("active tip deflection (mm)\n+ bevel side, − magnet side")
     ax.legend(loc="best")
     for k, d_mm in enumerate(ds):
-        pts = [(r[1], r[5]) for r in convergence if r[0] == d_mm]
-        axc.plot(*zip(*pts, strict=True), "o-", color=f"C{k}", label=f"{d_mm:.2f} mm")
+        mine = [r for r in convergence if r[0] == d_mm]
+        n = [r[1] for r in mine]
+        for col, style in ((2, "v--"), (3, "o-"), (4, "^--")):
+            axc.plot(n, [r[col] for r in mine], style, color=f"C{k}", lw=0.8, ms=2.5,
+                     label=f"{d_mm:.2f} mm" if col == 3 else None)
     axc.set_xscale("log")
-    axc.set_xlabel("samples")
-    axc.set_ylabel("band width p95 − p05 (mm)")
+    counts = sorted({r[1] for r in convergence})
+    axc.set_xticks(counts, [str(c) for c in counts], rotation=45)
+    axc.minorticks_off()
+    axc.set_xlabel("samples (first n)")
+    axc.set_ylabel("p05 / p50 / p95 (mm)")
     axc.legend(loc="best")
     plotting.save(fig, path)
