@@ -379,8 +379,9 @@ def _dask_map(study: Study, context: dict, rows: list[dict], todo: list[int], wo
         client = Client(scheduler)
     try:
         ctx = client.scatter(context, broadcast=True)
-        futures = {client.submit(_timed_evaluate, study.model.name, ctx, rows[i], pure=False): i
-                   for i in todo}
+        # earlier samples first, so that a study stopped early holds a complete prefix
+        futures = {client.submit(_timed_evaluate, study.model.name, ctx, rows[i], pure=False,
+                                 priority=len(rows) - i): i for i in todo}
         for fut, (out, sec) in as_completed(futures, with_results=True):
             yield futures[fut], out, sec
     finally:
