@@ -76,6 +76,12 @@ $(TISSUE_OUT)/tissue-check.json: configs/paper.toml $(TISSUE_CODE) | $(INSTALLED
 $(TISSUE_OUT)/recovery.csv: configs/paper.toml $(TISSUE_CODE) | $(INSTALLED)
 	$(RUN) tissue recovery --config configs/paper.toml --seeds 100 --out $@
 
+# Studies (configs/studies/*.toml, docs/studies.md): long runs, not tests. Dask evaluations
+# are cached in build/studies/, so a rerun recomputes nothing finished. The wire model
+# solves its own magnet loads: no FE sweep needed.
+sensitivity bands: | $(INSTALLED)
+	$(RUN) study --config configs/studies/$@.toml
+
 clean:
 	rm -rf build results meshes
 
@@ -84,7 +90,7 @@ distclean: clean
 
 # ------------------------------------------------------------ the study ---
 # Goals that need the study graph read the config (through targets.mk).
-STUDY_GOALS := $(filter-out test lint smoke bench bench-fem bench-needle tissue clean distclean venv help,$(or $(MAKECMDGOALS),reproduce))
+STUDY_GOALS := $(filter-out test lint smoke bench bench-fem bench-needle tissue sensitivity bands clean distclean venv help,$(or $(MAKECMDGOALS),reproduce))
 
 ifneq ($(STUDY_GOALS),)
 TARGETS_MK := build/$(STEM)/targets.mk
@@ -129,8 +135,4 @@ $(OUT)/air_check.json: $(STAMPS)/air.json $(FEM_CODE) pipeline/reduce.py pipelin
 $(OUT)/provenance.json: $(FITS) $(MODEL_OUT) $(LOAD_FIGS) $(AIR)
 	$(RUN) provenance --config $(CONFIG) --out $@ $^
 
-# Studies (configs/studies/*.toml, docs/studies.md): Dask evaluations cached in
-# build/studies/, rerun cheaply; they read the paper's FE fits.
-sensitivity bands: $(FITS) | $(INSTALLED)
-	$(RUN) study --config configs/studies/$@.toml
 endif
