@@ -6,6 +6,7 @@
 #   CONFIG=configs/x.toml make  another study into results/<name>/
 #   make bench                  FE, needle-model and FE-vs-wire benchmarks
 #   make tissue                 tissue characterisation on the synthetic records
+#   make sensitivity | bands    the Morris study and the active prediction bands (long runs)
 #
 # Every output is a real file target; stage stamps (build/<config>/*.json) change
 # only when the config values a stage depends on change, so a config edit rebuilds
@@ -34,10 +35,11 @@ export MKL_NUM_THREADS := 1
 export MPLBACKEND := Agg
 export PYTHONHASHSEED := 0
 
-.PHONY: reproduce all test smoke lint bench bench-fem bench-needle bench-wire tissue clean distclean venv help
+.PHONY: reproduce all test smoke lint bench bench-fem bench-needle bench-wire tissue clean distclean venv help \
+        sensitivity bands
 
 help:
-	@sed -n '2,10p' Makefile
+	@sed -n '2,11p' Makefile
 
 venv: $(INSTALLED)
 
@@ -81,6 +83,12 @@ $(TISSUE_OUT)/tissue-check.json: configs/paper.toml $(TISSUE_CODE) | $(INSTALLED
 $(TISSUE_OUT)/recovery.csv: configs/paper.toml $(TISSUE_CODE) | $(INSTALLED)
 	$(RUN) tissue recovery --config configs/paper.toml --seeds 100 --out $@
 
+# Studies (configs/studies/*.toml, docs/studies.md): long runs, not tests. Dask evaluations
+# are cached in build/studies/, so a rerun recomputes nothing finished. The wire model
+# solves its own magnet loads: no FE sweep needed.
+sensitivity bands: | $(INSTALLED)
+	$(RUN) study --config configs/studies/$@.toml
+
 clean:
 	rm -rf build results meshes
 
@@ -89,7 +97,7 @@ distclean: clean
 
 # ------------------------------------------------------------ the study ---
 # Goals that need the study graph read the config (through targets.mk).
-STUDY_GOALS := $(filter-out test lint smoke bench bench-fem bench-needle bench-wire tissue clean distclean venv help,$(or $(MAKECMDGOALS),reproduce))
+STUDY_GOALS := $(filter-out test lint smoke bench bench-fem bench-needle bench-wire tissue sensitivity bands clean distclean venv help,$(or $(MAKECMDGOALS),reproduce))
 
 ifneq ($(STUDY_GOALS),)
 # A bad CONFIG path is one line, before anything runs (make cannot use paths with spaces).

@@ -1,0 +1,412 @@
+"""The evaluation models a study can run: each maps one sample of inputs to tip deflections.
+
+A model declares the inputs it understands (name with its unit, the range it accepts),
+the settings its ``[model]`` table may hold, and two functions:
+
+* ``setup(settings, root, bounds) -> context``: everything fixed over the study (base
+  config, fits, ...), built once in the client and shipped to the workers; it must
+  pickle; ``bounds`` are the sampled inputs' ranges ({name: (low, high)});
+* ``evaluate(context, inputs) -> {output name: value}``: one evaluation, a pure function
+  of its arguments (the study runner caches and parallelises it).
+
+Outputs are named ``tip_d0.38_mm`` (the active tip deflection at the final depth of the
+0.38 mm needle, mm, positive on the bevel side as in Table 1, negative on the magnet's
+side) plus auxiliary columns (``P_d0.38_mN``). ``targets(context)`` lists the
+(diameter mm, output name, measured active deflection mm) the analyses report.
+
+Models: ``toy`` (a closed-form function for the runner's tests), ``needle`` (the insertion
+model with the shipped FE fits: needle-side inputs only). fem/ and needle/ know nothing
+of studies; this module is glue, like the rest of pipeline/.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import hashlib
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+__all__ = ["MODELS", "Model", "evaluate", "model_code_hash"]
+
+_INF = math.inf
+
+
+@dataclass(frozen=True)
+class Model:
+    """A study's evaluation model (see the module docstring)."""
+
+    name: str
+    #: input name -> (lowest, highest) value the model accepts (open bounds, input units)
+    inputs: dict[str, tuple[float, float]]
+    #: allowed [model] keys -> their default (None: required)
+    settings: dict[str, Any]
+    setup: Callable[[dict, Path, dict], dict]
+    evaluate: Callable[[dict, dict], dict[str, float]]
+    targets: Callable[[dict], list[tuple[float, str, float | None]]]
+    #: source files whose text goes into the cache key (paths from the repository root)
+    code: tuple[str, ...]
+    #: a short description for docs/studies.md and error messages
+    about: str = ""
+
+
+def tip_name(diameter_mm: float) -> str:
+    return f"tip_d{diameter_mm:.2f}_mm"
+
+
+# --------------------------------------------------------------------- toy ---
+# y = Σ c_k x_k + b x_1 x_last: linear in each input apart from one interaction, so its
+# Morris measures are known in closed form and, with normal inputs and b = 0, so is its
+# output distribution (a normal with mean Σ c_k μ_k and variance Σ c_k² σ_k²).
+
+_TOY_INPUTS = {f"x{k}": (-_INF, _INF) for k in range(1, 7)}
+
+
+def _toy_setup(settings: dict, root: Path, bounds: dict | None = None) -> dict:
+    coef = settings["coefficients"]
+    if not (isinstance(coef, list) and coef and all(isinstance(c, int | float) for c in coef)):
+        raise ValueError("model.coefficients: must be a non-empty list of numbers")
+    return {
+        "coefficients": [float(c) for c in coef],
+        "interaction": float(settings["interaction"]),
+        "sleep_s": float(settings["sleep_s"]),
+        "active_exp_mm": float(settings["active_exp_mm"]),
+    }
+
+
+def _toy_evaluate(ctx: dict, x: dict) -> dict[str, float]:
+    if ctx["sleep_s"] > 0:
+        time.sleep(ctx["sleep_s"])  # stands in for an expensive model (resume tests)
+    names = sorted(x, key=lambda n: int(n[1:]))
+    vals = [x[n] for n in names]
+    coef = ctx["coefficients"] + [0.0] * max(0, len(vals) - len(ctx["coefficients"]))
+    y = sum(c * v for c, v in zip(coef, vals, strict=False))
+    y += ctx["interaction"] * vals[0] * vals[-1]
+    return {tip_name(1.0): y}
+
+
+def _toy_targets(ctx: dict) -> list[tuple[float, str, float | None]]:
+    return [(1.0, tip_name(1.0), ctx["active_exp_mm"])]
+
+
+TOY = Model(
+    name="toy",
+    inputs=_TOY_INPUTS,
+    settings={"coefficients": [3.0, 2.0, 1.0], "interaction": 0.0, "sleep_s": 0.0,
+              "active_exp_mm": 0.0},
+    setup=_toy_setup,
+    evaluate=_toy_evaluate,
+    targets=_toy_targets,
+    code=("pipeline/study_models.py",),
+    about="y = sum c_k x_k + b x_1 x_n (closed form; for the runner's tests)",
+)
+
+
+# ------------------------------------------------------------------ needle ---
+# The insertion model fed by fixed FE fits. Per sample: the tissue and model options
+# take the sampled values, P is recalibrated per diameter so that the passive experiment
+# is fitted exactly at the sampled β (needle.force_for: the calibrated family), and the
+# active needle is simulated with the fits.
+
+_NEEDLE_INPUTS = {
+    "K_T_kN_per_m2": (0.0, _INF),
+    "nu_T": (-1.0, 0.5),
+    "increment_mm": (0.0, 150.0),
+    "beta_deg": (0.0, 89.0),
+}
+
+
+def _config_setup(settings: dict, root: Path) -> dict:
+    from pipeline.config import load_config, resolved
+
+    cfg = load_config(_rooted(settings["config"], root))
+    if any(c.passive_exp is None for c in cfg.cases):
+        raise ValueError(f"model.config = {settings['config']!r}: every case needs "
+                         "passive_exp_mm (P is recalibrated on it)")
+    # what the cache key must see: the resolved base config
+    return {"cfg": cfg, "fingerprint": {"config": resolved(cfg)}}
+
+
+def _needle_setup(settings: dict, root: Path, bounds: dict | None = None) -> dict:
+    import needle
+
+    ctx = _config_setup(settings, root)
+    fits_path = _rooted(settings["fits"], root)
+    ctx["fits"] = [needle.load_fits(fits_path, c.diameter) for c in ctx["cfg"].cases]
+    ctx["fingerprint"]["fits_sha256"] = hashlib.sha256(fits_path.read_bytes()).hexdigest()
+    return ctx
+
+
+def needle_options(cfg, x: dict):
+    """(Tissue, ModelOptions) of a base config with the sampled needle-side inputs."""
+    tissue, opts = cfg.tissue, cfg.model
+    if "K_T_kN_per_m2" in x:
+        tissue = dataclasses.replace(tissue, stiffness=x["K_T_kN_per_m2"] * 1e3)
+    if "nu_T" in x:
+        tissue = dataclasses.replace(tissue, poisson_ratio=x["nu_T"])
+    if "increment_mm" in x:
+        opts = dataclasses.replace(opts, increment=x["increment_mm"] * 1e-3)
+    if "beta_deg" in x:
+        beta = x["beta_deg"] if opts.cut_angle_unit == "deg" else math.radians(x["beta_deg"])
+        opts = dataclasses.replace(opts, cut_angle=beta)
+    return tissue, opts
+
+
+def active_tips(cfg, tissue, opts, loads) -> dict[str, float]:
+    """Recalibrate P per case on its passive experiment, then the active tip (mm, + bevel).
+
+    loads : one actuation per case of ``cfg`` (``needle.FitLoads`` or same interface).
+    """
+    import needle
+
+    out = {}
+    for case, act in zip(cfg.cases, loads, strict=True):
+        d_mm = case.diameter * 1e3
+        P = needle.force_for(case.diameter, case.passive_exp, tissue, opts)
+        res = needle.simulate(case.diameter, P, tissue, opts, actuation=act)
+        out[tip_name(d_mm)] = float(opts.bevel_sign * res.tip_deflection[-1] * 1e3)
+        out[f"P_d{d_mm:.2f}_mN"] = P * 1e3
+    return out
+
+
+def fit_loads(cfg, diameter: float, samples) -> Any:
+    """``needle.FitLoads`` of one diameter from its load distributions, the way the pipeline
+    makes fits.json: :func:`pipeline.reduce.reduce_sweep` to point loads, then
+    :func:`pipeline.fits.fit_diameter` (the ``[loads]`` options of ``cfg``).
+
+    samples : [(depth m, s m (n,), q N/m (n,), ds m (n,) or None)] in increasing depth.
+    """
+    import needle
+    from pipeline.fits import LOADS_COLUMNS, fit_diameter, loads_rows
+    from pipeline.reduce import reduce_sweep
+
+    loads, _ = reduce_sweep(samples, cfg.loads.stage_moment_tol, cfg.loads.end_zone)
+    rows = [dict(zip(LOADS_COLUMNS, r, strict=True)) for r in loads_rows(loads)]
+    e = fit_diameter(rows, round(diameter * 1e3, 6), cfg.loads)
+
+    def coef(stage: str, key: str) -> tuple[float, ...] | None:
+        return None if e[stage] is None else tuple(e[stage][key])
+
+    sw = e["switch_depth_mm"]
+    return needle.FitLoads(
+        diameter=diameter,
+        depth_range=(e["depth_range_mm"][0] * 1e-3, e["depth_range_mm"][1] * 1e-3),
+        switch_depth=None if sw is None else sw * 1e-3,
+        stage1_F=coef("stage1", "F_mN"), stage2_F1=coef("stage2", "F1_mN"),
+        stage2_F2=coef("stage2", "F2_mN"), stage2_X1=coef("stage2", "X1_mm"))
+
+
+def steel_curve(js: float, chi0: float) -> Any:
+    """``fem.SteelCurve`` of the Langevin law with saturation ``js`` (T) and initial
+    susceptibility ``chi0``, built in memory by the same function that wrote the shipped
+    curve (scripts/fem_make_bh_curve.py, where its source and assumptions are given)."""
+    import importlib.util
+
+    from fem import SteelCurve
+    from pipeline import paths
+
+    spec = importlib.util.spec_from_file_location(
+        "fem_make_bh_curve", paths.ROOT / "scripts" / "fem_make_bh_curve.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    h, b = mod.langevin_curve(js, chi0)
+    return SteelCurve(h, b, name=f"langevin Js={js:g} T chi0={chi0:g}")
+
+
+def _needle_evaluate(ctx: dict, x: dict) -> dict[str, float]:
+    cfg = ctx["cfg"]
+    tissue, opts = needle_options(cfg, x)
+    return active_tips(cfg, tissue, opts, ctx["fits"])
+
+
+def _needle_targets(ctx: dict) -> list[tuple[float, str, float | None]]:
+    return [(c.diameter * 1e3, tip_name(c.diameter * 1e3),
+             None if c.active_exp is None else c.active_exp * 1e3) for c in ctx["cfg"].cases]
+
+
+NEEDLE = Model(
+    name="needle",
+    inputs=_NEEDLE_INPUTS,
+    settings={"config": "configs/paper.toml", "fits": "results/loads/fits.json"},
+    setup=_needle_setup,
+    evaluate=_needle_evaluate,
+    targets=_needle_targets,
+    code=("pipeline/study_models.py", "needle/__init__.py", "needle/calibrate.py",
+          "needle/insertion.py", "needle/loads.py", "needle/params.py", "needle/ritz.py"),
+    about="the insertion model with fixed FE fits; P recalibrated per sample on passive data",
+)
+
+# -------------------------------------------------------------------- wire ---
+# The whole chain per sample: magnet loads from the thin-wire solver (fem.wire) on the FE
+# stage's needle (the arc through the measured active deflection), reduced and fitted
+# exactly as `make` does (pipeline.reduce, pipeline.fits), then the needle model as above.
+# The magnets' free-space field is tabulated once per study in the needle's plane (the
+# recoil-permeability moment method takes seconds per needle) and translated for each
+# sample's datums: the field of a moved magnet at a point is the field of the unmoved one
+# at the point moved back.
+
+_WIRE_INPUTS = {
+    **_NEEDLE_INPUTS,
+    "magnet_x_mm": (-_INF, _INF),
+    "offset_mm": (0.0, _INF),
+    "Js_T": (0.0, 3.0),
+    "chi0": (0.0, 1e5),
+}
+
+
+#: Grid spacing (m) of the tabulated source field in the needle's plane: bicubic
+#: interpolation on it is within 1e-4 of the exact field (tests/test_study.py).
+PLANE_SPACING = 1.5e-3
+
+
+@dataclass(frozen=True)
+class PlaneField:
+    """The magnets' H and ∇H tabulated on a grid of the needle's plane z = 0 and
+    interpolated by bicubic splines; ``delta`` (m) translates the magnets.
+
+    x, y : (nx,), (ny,) m; values : (nx, ny, 12), H (A/m) then ∇H (A/m², row-major).
+    The exact field is tabulated once per study (it takes seconds to minutes for the
+    recoil-permeability cells); each sample then costs an interpolation.
+    """
+
+    x: Any
+    y: Any
+    values: Any
+    delta: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @classmethod
+    def build(cls, field, x_range, y_range, spacing: float = PLANE_SPACING) -> PlaneField:
+        import numpy as np
+
+        x = np.arange(x_range[0] - 2 * spacing, x_range[1] + 3 * spacing, spacing)
+        y = np.arange(y_range[0] - 2 * spacing, y_range[1] + 3 * spacing, spacing)
+        X, Y = np.meshgrid(x, y, indexing="ij")
+        H, g = field.field_and_gradient(np.c_[X.ravel(), Y.ravel(), np.zeros(X.size)])
+        values = np.concatenate([H, g.reshape(-1, 9)], axis=1).reshape(x.size, y.size, 12)
+        return cls(x, y, values)
+
+    def moved(self, delta) -> PlaneField:
+        return dataclasses.replace(self, delta=tuple(float(v) for v in delta))
+
+    @functools.cached_property
+    def _splines(self):
+        from scipy.interpolate import RectBivariateSpline
+
+        return [RectBivariateSpline(self.x, self.y, self.values[:, :, k]) for k in range(12)]
+
+    def field_and_gradient(self, points):
+        import numpy as np
+
+        p = np.asarray(points, float) - np.asarray(self.delta)
+        if np.any(np.abs(p[:, 2]) > 1e-12):
+            raise ValueError("PlaneField: points must lie in the plane z = 0")
+        if (p[:, 0].min() < self.x[0] or p[:, 0].max() > self.x[-1]
+                or p[:, 1].min() < self.y[0] or p[:, 1].max() > self.y[-1]):
+            raise ValueError("PlaneField: a needle point lies outside the tabulated plane")
+        v = np.stack([s.ev(p[:, 0], p[:, 1]) for s in self._splines], axis=1)
+        return v[:, :3], v[:, 3:].reshape(-1, 3, 3)
+
+
+def _wire_setup(settings: dict, root: Path, bounds: dict | None = None) -> dict:
+    import numpy as np
+
+    from fem import magnets_bounding_box
+    from fem.sources import magnet_source
+    from pipeline.fem_stage import needle_arc
+
+    bounds = bounds or {}
+    ctx = _config_setup(settings, root)
+    cfg = ctx["cfg"]
+    fem = dataclasses.replace(cfg.fem, solver="wire")
+    lo, _ = magnets_bounding_box(cfg.magnets)
+    x0, y0 = float(lo[0]), float(lo[1])  # the near edge's x, the near face's y
+    dx = [v * 1e-3 - x0 for v in bounds.get("magnet_x_mm", (x0 * 1e3, x0 * 1e3))]
+    dy = [v * 1e-3 - y0 for v in bounds.get("offset_mm", (y0 * 1e3, y0 * 1e3))]
+    pts = np.concatenate([needle_arc(cfg, c).points(np.linspace(0, cfg.sweep.arc_length, 301))
+                          for c in cfg.cases])
+    x_range = (pts[:, 0].min() - max(dx), pts[:, 0].max() - min(dx))
+    y_range = (pts[:, 1].min() - max(dy), pts[:, 1].max() - min(dy))
+    source = magnet_source(tuple(cfg.magnets), tuple(fem.source_cells))
+    ctx.update(fem=fem, base_near_edge=(x0, y0),
+               plane=PlaneField.build(source, x_range, y_range))
+    ctx["fingerprint"] = {**ctx["fingerprint"], "solver": "wire",
+                          "mode": "measured arc (FE stage's needle)",
+                          "plane": [list(x_range), list(y_range), PLANE_SPACING]}
+    return ctx
+
+
+def wire_loads(ctx: dict, x: dict) -> list:
+    """Per case of ``ctx["cfg"]``: the fitted point loads (``needle.FitLoads``) of the
+    wire solver with the sample's magnet datums and B–H curve."""
+    from fem import wire
+    from pipeline.fem_stage import needle_arc
+
+    cfg, fem = ctx["cfg"], ctx["fem"]
+    x0, y0 = ctx["base_near_edge"]
+    delta = (x.get("magnet_x_mm", x0 * 1e3) * 1e-3 - x0,
+             x.get("offset_mm", y0 * 1e3) * 1e-3 - y0, 0.0)
+    magnets = tuple(m.moved(delta) for m in cfg.magnets)
+    field = ctx["plane"].moved(delta)
+    if "Js_T" in x or "chi0" in x:
+        material = steel_curve(x.get("Js_T", 2.0), x.get("chi0", 100.0))
+    else:
+        from fem import needle_material
+
+        material = needle_material(fem.bh_curve, fem.linear_mur)
+    out = []
+    for case in cfg.cases:
+        arc = needle_arc(cfg, case)
+        state = wire.prepare(magnets, arc, fem, material, field=field)
+        samples = []
+        for depth in arc.cuts:
+            res = wire.solve_depth(None, arc, float(depth), fem, state=state)
+            s, ds, cols = res.table()
+            samples.append((res.depth, s, cols["q_N_per_m"], ds))
+        out.append(fit_loads(cfg, case.diameter, samples))
+    return out
+
+
+def _wire_evaluate(ctx: dict, x: dict) -> dict[str, float]:
+    cfg = ctx["cfg"]
+    tissue, opts = needle_options(cfg, x)
+    return active_tips(cfg, tissue, opts, wire_loads(ctx, x))
+
+
+WIRE = Model(
+    name="wire",
+    inputs=_WIRE_INPUTS,
+    settings={"config": "configs/paper.toml"},
+    setup=_wire_setup,
+    evaluate=_wire_evaluate,
+    targets=_needle_targets,
+    code=(*NEEDLE.code, "scripts/fem_make_bh_curve.py", "pipeline/fem_stage.py",
+          "pipeline/reduce.py", "pipeline/fits.py", "fem/wire.py", "fem/sources.py",
+          "fem/loads.py", "fem/materials.py", "fem/settings.py", "fem/geometry.py",
+          "fem/study.py"),
+    about="wire-solver loads on the measured arc -> reduction -> fits -> needle model",
+)
+
+MODELS: dict[str, Model] = {m.name: m for m in (TOY, NEEDLE, WIRE)}
+
+
+def _rooted(path: str, root: Path) -> Path:
+    p = Path(path)
+    return p if p.is_absolute() else root / p
+
+
+def model_code_hash(model: Model, root: Path) -> str:
+    """SHA-256 over the model's source files: a code change invalidates its cached results."""
+    h = hashlib.sha256()
+    for rel in model.code:
+        h.update(rel.encode())
+        h.update((root / rel).read_bytes())
+    return h.hexdigest()
+
+
+def evaluate(model_name: str, context: dict, inputs: dict[str, float]) -> dict[str, float]:
+    """One evaluation of model ``model_name`` (module level, so Dask workers can import it)."""
+    return MODELS[model_name].evaluate(context, inputs)
