@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from numpy.polynomial import Polynomial
 
-__all__ = ["FitLoads", "LoadsError", "PointLoads", "load_fits"]
+__all__ = ["FitLoads", "LoadsError", "PointLoads", "fits_from_document", "load_fits"]
 
 #: Depths may exceed the fitted range by this much (m): round-off of mm ↔ m conversions.
 DEPTH_TOL = 1e-6
@@ -141,6 +141,12 @@ def load_fits(path: str | Path, diameter: float) -> FitLoads:
         raise LoadsError(f"{path}: loads file not found") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise LoadsError(f"{path}: not valid JSON ({exc})") from None
+    return fits_from_document(raw, diameter, path)
+
+
+def fits_from_document(raw: object, diameter: float, path: str | Path = "fits") -> FitLoads:
+    """Validate the fits of one ``diameter`` (m) from a parsed fits.json document (a dict);
+    ``path`` names it in errors. :func:`load_fits` reads the file and calls this."""
     if not isinstance(raw, dict) or not isinstance(raw.get("diameters"), dict):
         raise LoadsError(f"{path}: diameters: required object is missing")
     # Keys are the diameter in mm, as short as exact (the pipeline's paths.diameter_key):

@@ -180,24 +180,20 @@ def fit_loads(cfg, diameter: float, samples) -> Any:
 
     samples : [(depth m, s m (n,), q N/m (n,), ds m (n,) or None)] in increasing depth.
     """
-    import needle
-    from pipeline.fits import LOADS_COLUMNS, fit_diameter, loads_rows
+    import numpy as np
+
+    from needle.loads import fits_from_document
+    from pipeline.fits import LOADS_COLUMNS, fit_diameter, fits_document, loads_rows
     from pipeline.reduce import reduce_sweep
 
     loads, _ = reduce_sweep(samples, cfg.loads.stage_moment_tol, cfg.loads.end_zone)
-    rows = [dict(zip(LOADS_COLUMNS, r, strict=True)) for r in loads_rows(loads)]
-    e = fit_diameter(rows, round(diameter * 1e3, 6), cfg.loads)
-
-    def coef(stage: str, key: str) -> tuple[float, ...] | None:
-        return None if e[stage] is None else tuple(e[stage][key])
-
-    sw = e["switch_depth_mm"]
-    return needle.FitLoads(
-        diameter=diameter,
-        depth_range=(e["depth_range_mm"][0] * 1e-3, e["depth_range_mm"][1] * 1e-3),
-        switch_depth=None if sw is None else sw * 1e-3,
-        stage1_F=coef("stage1", "F_mN"), stage2_F1=coef("stage2", "F1_mN"),
-        stage2_F2=coef("stage2", "F2_mN"), stage2_X1=coef("stage2", "X1_mm"))
+    rows = loads_rows(loads)
+    cols = {
+        name: np.array([np.nan if r[i] is None else r[i] for r in rows], float)
+        for i, name in enumerate(LOADS_COLUMNS)
+    }
+    doc = fits_document([fit_diameter(cols, round(diameter * 1e3, 9), cfg.loads)])
+    return fits_from_document(doc, diameter)
 
 
 def steel_curve(js: float, chi0: float) -> Any:
