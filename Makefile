@@ -115,8 +115,10 @@ $(OUT)/loads/%.csv: $(OUT)/forces/%/manifest.json $(STAMPS)/loads.json pipeline/
 $(FITS): $(LOADS) $(STAMPS)/loads.json pipeline/fits.py
 	$(RUN) fits --config $(CONFIG) --out $@ $(LOADS)
 
-$(MODEL_OUT) &: $(FITS) $(STAMPS)/model.json $(MODEL_CODE)
-	$(RUN) model --config $(CONFIG) --fits $(FITS) --out $(OUT)
+# Point-load mode reads the fits; distributed mode the per-depth q(s) tables.
+MODEL_LOADS := $(if $(filter distributed,$(LOADS_MODE)),$(CASES:%=$(OUT)/forces/%/manifest.json),$(FITS))
+$(MODEL_OUT) &: $(MODEL_LOADS) $(STAMPS)/model.json $(MODEL_CODE)
+	$(RUN) model --config $(CONFIG) --fits $(FITS) --forces $(OUT)/forces --out $(OUT)
 
 $(LOAD_FIGS) &: $(FITS) pipeline/figures.py pipeline/plotting.py
 	$(RUN) figures --config $(CONFIG) --forces $(OUT)/forces --loads $(OUT)/loads --out $(OUT)

@@ -6,12 +6,20 @@ gap of the text closed explicitly (docs/needle-model.md). SI units for all input
 
 from needle.calibrate import Calibration, calibrate, force_for, passive_tip
 from needle.insertion import Actuation, InsertionResult, depth_grid, section, simulate
-from needle.loads import FitLoads, LoadsError, PointLoads, load_fits
+from needle.loads import (
+    DistributedLoads,
+    FitLoads,
+    LoadsError,
+    PointLoads,
+    fits_from_document,
+    load_fits,
+)
 from needle.params import ModelOptions, Tissue
 
 __all__ = [
     "Actuation",
     "Calibration",
+    "DistributedLoads",
     "FitLoads",
     "InsertionResult",
     "LoadsError",
@@ -20,6 +28,7 @@ __all__ = [
     "Tissue",
     "calibrate",
     "depth_grid",
+    "fits_from_document",
     "force_for",
     "load_fits",
     "passive_tip",

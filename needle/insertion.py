@@ -19,7 +19,7 @@ docs/needle-model.md for each reading and the discrete equations). SI units thro
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,6 +46,9 @@ class InsertionResult:
     shape : final needle shape v(x) on [0, depth].
     tunnel_x, tunnel_y : (n+1,) m — the path cut by the tip (polyline through the tip
         positions, starting at the entry point).
+    recorded : the needle shape after the first increment reaching each depth asked for
+        with ``simulate(..., record=...)`` (in that order; each on [0, its increment's
+        depth]); empty when none was asked for.
     """
 
     depths: np.ndarray
@@ -57,6 +60,7 @@ class InsertionResult:
     shape: Shape
     tunnel_x: np.ndarray
     tunnel_y: np.ndarray
+    recorded: tuple[Shape, ...] = ()
 
     def sample(self, m: int = 301) -> tuple[np.ndarray, np.ndarray]:
         """The final shape on ``m`` equally spaced points: (x m, v m)."""
@@ -174,14 +178,17 @@ def depth_grid(depth: float, increment: float) -> np.ndarray:
 
 def simulate(diameter: float, insertion_force: float, tissue: Tissue, options: ModelOptions,
              actuation: Actuation | None = None, bevel_sign: int | None = None,
-             depth: float | None = None) -> InsertionResult:
+             depth: float | None = None, record: Sequence[float] = ()) -> InsertionResult:
     """Simulate one insertion to ``depth`` (default ``options.depth``).
 
     diameter : m; insertion_force : N (P at the base); bevel_sign : −1 if the bevel pushes
     the needle toward −y (the paper's set-up), +1 toward +y, None = options.bevel_sign;
     actuation : loads normal to the needle (+y) as a function of depth, applied in
-    sub-step 2 (Eqs. 18–19); a :class:`needle.FitLoads` is checked to cover the insertion.
-    SI units.
+    sub-step 2 (Eqs. 18–19); a :class:`needle.FitLoads` is checked to cover the insertion;
+    record : depths (m, each ≤ depth) at which to keep the needle's shape, returned in
+    ``InsertionResult.recorded`` (the shape after the first increment reaching the depth:
+    on the default grid the increments land on whole multiples of the step). Recording
+    changes nothing in the solution. SI units.
     """
     bevel_sign = options.bevel_sign if bevel_sign is None else bevel_sign
     if bevel_sign not in (-1, 1):
@@ -206,6 +213,12 @@ def simulate(diameter: float, insertion_force: float, tissue: Tissue, options: M
 
     depths = depth_grid(depth, options.increment)
     m = depths.size
+    record = np.asarray(record, float)
+    if record.size and (np.any(record <= 0) or np.max(record) > depth * (1 + 1e-9)):
+        raise ValueError(f"record: depths must lie in (0, {depth * 1e3:g}] mm")
+    rec_at = np.minimum(np.searchsorted(depths, record - 1e-9 * depth), m - 1)
+    keep = set(rec_at.tolist())
+    kept: dict[int, Shape] = {}
     check = getattr(actuation, "check_covers", None)
     if check is not None:  # fitted loads must not be extrapolated beyond their depth range
         check(float(depths[0]), float(depths[-1]))
@@ -256,11 +269,13 @@ def simulate(diameter: float, insertion_force: float, tissue: Tissue, options: M
         v_tip, t_tip = float(q[-2]), float(q[-1])
         tun_x[i + 1] = l
         tun_y[i + 1] = v_tip
-        if need_prev or i == m - 1:
+        if need_prev or i == m - 1 or i in keep:
             prev = _shape_from_q(l, n, q)
+            if i in keep:
+                kept[i] = prev
         last_tip = (v_tip, t_tip)
         l_prev = l
         out["tip"][i], out["slope"][i], out["Q"][i] = v_tip, t_tip, q_tip
         out["adv"][i], out["rup"][i] = adv, rup
     return InsertionResult(depths, out["tip"], out["slope"], out["Q"], out["adv"], out["rup"],
-                           prev, tun_x, tun_y)
+                           prev, tun_x, tun_y, tuple(kept[i] for i in rec_at.tolist()))

@@ -1,4 +1,4 @@
-"""Actuation loads for the insertion model: FE fits (Eqs. 18–19) or fixed point loads.
+"""Actuation loads for the insertion model: FE fits (Eqs. 18–19), q(s) tables or point loads.
 
 An actuation is a callable ``loads(depth) -> (x, F)``: positions from the needle base
 (m, shape (k,)) and transverse forces normal to the needle (N, shape (k,), +y toward the
@@ -19,10 +19,15 @@ from pathlib import Path
 import numpy as np
 from numpy.polynomial import Polynomial
 
-__all__ = ["FitLoads", "LoadsError", "PointLoads", "load_fits"]
+__all__ = ["DistributedLoads", "FitLoads", "LoadsError", "PointLoads", "fits_from_document",
+           "load_fits"]
 
 #: Depths may exceed the fitted range by this much (m): round-off of mm ↔ m conversions.
 DEPTH_TOL = 1e-6
+
+#: Gauss–Legendre points per bin of a q(s) table (exact for a constant q against a Hermite
+#: cubic when the bin lies inside one element).
+_BIN_GX, _BIN_GW = np.polynomial.legendre.leggauss(2)
 
 
 class LoadsError(ValueError):
@@ -102,6 +107,74 @@ class FitLoads:
         return np.array([x1, depth]), ramp * np.array([f1, f2])
 
 
+@dataclass(frozen=True)
+class DistributedLoads:
+    """The full transverse load q(s) of the FE (or wire) stage at solved depths, no fits.
+
+    depths : (k,) m, strictly increasing solved depths L_j.
+    s, ds : per depth, (m_j,) m — bin centres (arc length from the base) and widths;
+        the bins tile [0, L_j].
+    q : per depth, (m_j,) N/m — the distributed part of the load, +y (toward the magnet).
+    tip : (k,) N — the point load at the tip s = L_j (e.g. the couple's m(L)).
+
+    At a model depth l the load is interpolated in the normalised coordinate ξ = s/L:
+    for L_j ≤ l ≤ L_{j+1}, w = (l − L_j)/(L_{j+1} − L_j), the forces of table j and of
+    table j+1 act at x = ξ·l with weights (1 − w) and w (both tables' forces, each bin
+    integrated with 2 Gauss points, and each tip load at x = l). So the resultant and the
+    moment about the base divided by l interpolate linearly in depth, a tip pole stays at
+    the tip, and a pull peak fixed in ξ moves with the depth. Below L_0 the first table's
+    forces ramp linearly from zero at zero depth (as :class:`FitLoads` does); beyond the
+    deepest depth there is no load to use (:meth:`check_covers` raises).
+    """
+
+    depths: tuple[float, ...]
+    s: tuple[np.ndarray, ...]
+    ds: tuple[np.ndarray, ...]
+    q: tuple[np.ndarray, ...]
+    tip: tuple[float, ...]
+
+    def __post_init__(self):
+        d = np.asarray(self.depths, float)
+        k = d.size
+        if k == 0 or np.any(d <= 0) or np.any(np.diff(d) <= 0):
+            raise LoadsError("depths_mm: q(s) tables need positive, strictly increasing depths")
+        if not (len(self.s) == len(self.ds) == len(self.q) == len(self.tip) == k):
+            raise LoadsError("q(s) tables: need s, ds, q and a tip load for every depth")
+        xi, f = [], []
+        for j in range(k):
+            s, ds, q = (np.asarray(a, float) for a in (self.s[j], self.ds[j], self.q[j]))
+            if not (s.shape == ds.shape == q.shape and s.ndim == 1 and s.size):
+                raise LoadsError(f"q(s) table at {d[j] * 1e3:g} mm: s, ds and q differ in shape")
+            if not (np.all(np.isfinite(q)) and np.isfinite(self.tip[j])):
+                raise LoadsError(f"q(s) table at {d[j] * 1e3:g} mm: q is not finite")
+            if abs(np.sum(ds) - d[j]) > 1e-6 * d[j] or np.any(ds <= 0):
+                raise LoadsError(
+                    f"q(s) table at {d[j] * 1e3:g} mm: bins (ds_mm) must tile [0, depth]")
+            x = (s[:, None] + 0.5 * ds[:, None] * _BIN_GX[None, :]).ravel()
+            w = (0.5 * ds[:, None] * _BIN_GW[None, :] * q[:, None]).ravel()
+            xi.append(np.append(x / d[j], 1.0))
+            f.append(np.append(w, float(self.tip[j])))
+        object.__setattr__(self, "_xi", tuple(xi))
+        object.__setattr__(self, "_f", tuple(f))
+
+    def check_covers(self, first: float, last: float) -> None:
+        """Raise LoadsError if the insertion (depths first..last, m) goes beyond the tables."""
+        hi = self.depths[-1]
+        if last > hi + DEPTH_TOL or first < 0:
+            raise LoadsError(
+                f"depths_mm: the q(s) tables end at {hi * 1e3:g} mm and do not cover the "
+                f"insertion {first * 1e3:g}..{last * 1e3:g} mm")
+
+    def __call__(self, depth: float) -> tuple[np.ndarray, np.ndarray]:
+        d = np.asarray(self.depths, float)
+        if depth <= d[0]:
+            return self._xi[0] * depth, self._f[0] * (depth / d[0])
+        j = min(int(np.searchsorted(d, depth)) - 1, d.size - 2)
+        w = (depth - d[j]) / (d[j + 1] - d[j])
+        x = np.concatenate((self._xi[j], self._xi[j + 1])) * depth
+        return x, np.concatenate(((1.0 - w) * self._f[j], w * self._f[j + 1]))
+
+
 def _coef(entry: object, where: str) -> tuple[float, ...]:
     ok = (isinstance(entry, list) and len(entry) >= 1
           and all(isinstance(c, int | float) and not isinstance(c, bool) and math.isfinite(c)
@@ -136,6 +209,12 @@ def load_fits(path: str | Path, diameter: float) -> FitLoads:
         raise LoadsError(f"{path}: loads file not found") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise LoadsError(f"{path}: not valid JSON ({exc})") from None
+    return fits_from_document(raw, diameter, str(path))
+
+
+def fits_from_document(raw: object, diameter: float, path: str = "fits") -> FitLoads:
+    """Validate the fits of one ``diameter`` (m) in a parsed fits document (the schema of
+    fits.json); ``path`` names the source in error messages."""
     if not isinstance(raw, dict) or not isinstance(raw.get("diameters"), dict):
         raise LoadsError(f"{path}: diameters: required object is missing")
     key = f"{diameter * 1e3:.2f}"

@@ -45,6 +45,9 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument("loads_files", type=Path, nargs="+")
     sp = step("model", "run the needle insertion model: Table 1, Fig. 5, 9, 10")
     sp.add_argument("--fits", type=Path, help="fits.json (omit for passive only)")
+    sp.add_argument(
+        "--forces", type=Path, help="results/forces folder ([loads] mode = distributed)"
+    )
     sp = step("figures", "draw Fig. 7 and Fig. 8 from the FE loads")
     sp.add_argument("--forces", type=Path, required=True, help="results/forces folder")
     sp.add_argument("--loads", type=Path, required=True, help="results/loads folder")
@@ -100,7 +103,7 @@ def _run(args: argparse.Namespace) -> None:
     elif args.step == "model":
         from pipeline import model_stage
 
-        model_stage.write_model_outputs(cfg, args.out, args.fits)
+        model_stage.write_model_outputs(cfg, args.out, args.fits, args.forces)
     elif args.step == "figures":
         from pipeline import figures
 

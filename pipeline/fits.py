@@ -53,6 +53,11 @@ class LoadFitOptions:
     end_zone: float = dataclasses.field(default=2e-3, metadata={"unit": "mm", "gt": 0.0})
     #: Add the exact point F(0) = 0 (a needle of zero length carries no load) to the stage-1 fit.
     anchor_origin: bool = True
+    #: What the needle model takes: the paper's fitted point loads, or the full q(s) of every
+    #: solved depth interpolated in depth (``needle.DistributedLoads``; no fits involved).
+    mode: str = dataclasses.field(
+        default="point_loads", metadata={"choices": ("point_loads", "distributed")}
+    )
 
 
 def fit_polynomial(

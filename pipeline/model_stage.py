@@ -1,6 +1,8 @@
 """Needle-model outputs: Table 1 (paper and calibrated parameters), Fig. 5, Fig. 9, Fig. 10.
 
-Thin glue between the config / FE fits and :mod:`needle`. Everything is computed first and
+Thin glue between the config / FE loads and :mod:`needle`: the fitted point loads
+(``[loads] mode = "point_loads"``, fits.json) or the q(s) tables of every solved depth
+(``mode = "distributed"``, results/forces/<case>/L*.csv). Everything is computed first and
 written only at the end (atomically), so a bad input leaves nothing behind.
 """
 
@@ -13,10 +15,21 @@ from typing import Any
 import numpy as np
 
 import needle
-from pipeline.io import write_csv
+from pipeline import paths
+from pipeline.io import read_columns, write_csv
 from pipeline.plotting import DOUBLE, SINGLE, save, subplots
 
-__all__ = ["TABLE1_COLUMNS", "FIG9_COLUMNS", "FIG10_COLUMNS", "write_model_outputs"]
+__all__ = [
+    "TABLE1_COLUMNS",
+    "FIG9_COLUMNS",
+    "FIG10_COLUMNS",
+    "distributed_loads",
+    "read_distributed",
+    "write_model_outputs",
+]
+
+#: Columns of a per-depth load file that the distributed mode reads (see pipeline.fem_stage).
+DISTRIBUTED_COLUMNS = ("s_mm", "ds_mm", "q_distributed_N_per_m", "tip_point_N")
 
 TABLE1_COLUMNS = (
     "diameter_mm",
@@ -89,17 +102,48 @@ def _table_rows(runs, options) -> list[list[Any]]:
     return rows
 
 
-def _load_all_fits(cfg, options, fits_path: Path | None) -> dict | None:
-    if fits_path is None:
+def distributed_loads(tables) -> needle.DistributedLoads:
+    """The q(s) actuation from per-depth load tables ``[(depth m, columns), ...]``; the
+    columns (file units, :data:`DISTRIBUTED_COLUMNS`) as read from a load file or as
+    written by ``fem.study.DepthResult.rows``."""
+    tables = sorted(tables, key=lambda t: t[0])
+    return needle.DistributedLoads(
+        depths=tuple(float(d) for d, _ in tables),
+        s=tuple(c["s_mm"] * 1e-3 for _, c in tables),
+        ds=tuple(c["ds_mm"] * 1e-3 for _, c in tables),
+        q=tuple(np.asarray(c["q_distributed_N_per_m"], float) for _, c in tables),
+        tip=tuple(float(np.sum(c["tip_point_N"])) for _, c in tables),
+    )
+
+
+def read_distributed(cfg, forces_dir: Path) -> needle.DistributedLoads:
+    """The q(s) actuation of one case from its folder of per-depth load files."""
+    tables = []
+    for depth in cfg.sweep.depths:
+        f = Path(forces_dir) / f"{paths.depth_tag(depth)}.csv"
+        tables.append((depth, read_columns(f, DISTRIBUTED_COLUMNS)))
+    return distributed_loads(tables)
+
+
+def _load_all_fits(cfg, options, fits_path: Path | None, forces_dir: Path | None = None):
+    """Actuation per diameter: fitted point loads, or (``[loads] mode = "distributed"``)
+    the q(s) tables in ``forces_dir/<case>/``. None when no loads are given."""
+    distributed = cfg.loads is not None and cfg.loads.mode == "distributed"
+    source = forces_dir if distributed else fits_path
+    if source is None:
         return None
     first = needle.depth_grid(options.depth, options.increment)[0]
     fits = {}
     for case in cfg.cases:
-        f = needle.load_fits(fits_path, case.diameter)
+        if distributed:
+            case_dir = Path(forces_dir) / paths.diameter_tag(case.diameter)
+            f = read_distributed(cfg, case_dir)
+        else:
+            f = needle.load_fits(fits_path, case.diameter)
         try:
             f.check_covers(first, options.depth)
         except needle.LoadsError as exc:
-            raise needle.LoadsError(f"{fits_path}: {exc}") from None
+            raise needle.LoadsError(f"{source}: {exc}") from None
         fits[case.diameter] = f
     return fits
 
@@ -126,15 +170,19 @@ def _fig10(cfg, options) -> tuple[list[list[Any]], dict]:
     return rows, curves
 
 
-def write_model_outputs(cfg, out_dir: Path, fits_path: Path | None) -> dict[str, Any]:
+def write_model_outputs(
+    cfg, out_dir: Path, fits_path: Path | None, forces_dir: Path | None = None
+) -> dict[str, Any]:
     """Write table1.csv, table1_calibrated.csv, fig9_shapes.csv, fig10.csv and figures/.
 
-    cfg : pipeline.config.Config; out_dir : results folder; fits_path : the FE fits file
-    (None: active columns blank, passive-only figures). Returns a summary (SI values).
+    cfg : pipeline.config.Config; out_dir : results folder; fits_path : the FE fits file,
+    used in point-load mode; forces_dir : the results/forces folder (one subfolder per
+    case), used in distributed mode. When the mode's input is None: active columns blank,
+    passive-only figures. Returns a summary (SI values).
     """
     out_dir = Path(out_dir)
     options = cfg.model
-    fits = _load_all_fits(cfg, options, fits_path)
+    fits = _load_all_fits(cfg, options, fits_path, forces_dir)
     paper_forces = [c.insertion_force for c in cfg.cases]
     runs = _runs(cfg, options, paper_forces, fits)
     table = _table_rows(runs, options)

@@ -83,6 +83,8 @@ def _stage_inputs(cfg: Config) -> dict[str, Any]:
     stamps["loads"] = {"loads": r["loads"]}
     model_cases = [{k: v for k, v in c.items() if k != "arc_tip_deflection_mm"} for c in r["cases"]]
     stamps["model"] = {"cases": model_cases, **{k: r.get(k) for k in ("tissue", "model", "fig10")}}
+    if cfg.loads.mode != "point_loads":  # the default leaves the stamp as it was
+        stamps["model"]["loads_mode"] = cfg.loads.mode
     stamps["air"] = {
         "magnets": r["magnets"],
         "fem": r["fem"],
@@ -134,6 +136,7 @@ def write_targets(cfg: Config, config_path: Path, out: Path) -> list[str]:
         f"HAS_AIR := {'1' if cfg.air_check is not None else ''}",
         f"HAS_FIG10 := {'1' if cfg.fig10 is not None else ''}",
         f"HAS_CALIBRATION := {'1' if all(c.passive_exp is not None for c in cfg.cases) else ''}",
+        f"LOADS_MODE := {cfg.loads.mode}",
         "",
     ]
     _write_if_changed(out, "\n".join(lines))
