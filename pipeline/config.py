@@ -230,9 +230,13 @@ class Case:
     diameter: float = dataclasses.field(metadata={"unit": "mm", "gt": 0.0, "le": 5e-3})
     bevel_angle: float = dataclasses.field(metadata={"unit": "deg", "gt": 0.0, "lt": math.pi / 2})
     insertion_force: float = dataclasses.field(metadata={"unit": "mN", **_POS})
-    arc_tip_deflection: float = dataclasses.field(metadata={"unit": "mm", "ge": 0.0})
     passive_exp: float | None = dataclasses.field(default=None, metadata={"unit": "mm", "ge": 0.0})
     active_exp: float | None = dataclasses.field(default=None, metadata={"unit": "mm", "ge": 0.0})
+    #: The measured arc's tip deflection: needed unless ``[coupling] mode = "self_consistent"``
+    #: (the shape then comes from the model) or ``centre_line_csv`` gives the shape.
+    arc_tip_deflection: float | None = dataclasses.field(
+        default=None, metadata={"unit": "mm", "ge": 0.0}
+    )
     #: CSV (columns ``x_mm, y_mm``; relative paths from the repository root) of the FE
     #: needle's centre line, base first; replaces the arc when given (e.g. a shape taken
     #: from the needle model's fig9_shapes.csv).
@@ -299,6 +303,7 @@ class Config:
     fig10: Fig10 | None
     loads: Any = None
     tissue_check: Any = None
+    coupling: Any = None
 
     def case(self, diameter: float) -> Case:
         for c in self.cases:
@@ -319,6 +324,7 @@ _SECTIONS = (
     "air_check",
     "fig10",
     "tissue_check",
+    "coupling",
 )
 
 
@@ -347,6 +353,7 @@ def build_config(raw: dict[str, Any]) -> Config:
     """Validate a parsed config file and build the :class:`Config`."""
     from fem import FemSettings, Magnet
     from needle import ModelOptions, Tissue
+    from pipeline.coupling import CouplingOptions
     from pipeline.fits import LoadFitOptions
     from tissue import PhantomSpec
 
@@ -365,6 +372,14 @@ def build_config(raw: dict[str, Any]) -> Config:
         raise ConfigError(
             f"fig10.diameter_mm = {fig10.diameter * 1e3:g}: must be one of the cases' diameters"
         )
+    coupling = _table(raw, "coupling", CouplingOptions, required=False) or CouplingOptions()
+    if coupling.mode == "measured_arc":
+        for i, c in enumerate(cases):
+            if c.arc_tip_deflection is None and c.centre_line_csv is None:
+                raise ConfigError(
+                    f"cases[{i}].arc_tip_deflection_mm: required key is missing (or set "
+                    '[coupling] mode = "self_consistent", which needs no measured shape)'
+                )
     return Config(
         name=name,
         cases=cases,
@@ -377,6 +392,7 @@ def build_config(raw: dict[str, Any]) -> Config:
         air_check=_table(raw, "air_check", AirCheck, required=False),
         fig10=fig10,
         tissue_check=_table(raw, "tissue_check", PhantomSpec, required=False),
+        coupling=coupling,
     )
 
 

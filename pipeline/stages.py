@@ -74,7 +74,7 @@ def _stage_inputs(cfg: Config) -> dict[str, Any]:
     fem_common = {"magnets": r["magnets"], "fem": r["fem"], "sweep": r["sweep"]}
     stamps = {}
     for case, raw in zip(cfg.cases, r["cases"], strict=True):
-        geom = {k: raw[k] for k in ("diameter_mm", "arc_tip_deflection_mm")}
+        geom = {k: raw.get(k) for k in ("diameter_mm", "arc_tip_deflection_mm")}
         if case.centre_line_csv is not None:
             line = Path(case.centre_line_csv)
             line = line if line.is_absolute() else paths.ROOT / line

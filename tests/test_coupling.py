@@ -1,0 +1,149 @@
+"""The self-consistent coupling loop (pipeline.coupling) against solvers with known answers.
+
+The solvers here are test stand-ins with a stated load law (not physics); the wire and FE
+solvers are checked against each other and against closed forms in their own tests.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import needle
+from fem.study import DepthResult
+from pipeline import coupling, paths
+from pipeline.config import ConfigError, build_config, load_config, load_toml
+
+DEPTHS = (0.03, 0.06, 0.09, 0.12, 0.15)
+
+
+def _cfg(**co):
+    cfg = load_config(paths.DEFAULT_CONFIG)
+    return dataclasses.replace(
+        cfg,
+        cases=cfg.cases[:1],
+        sweep=dataclasses.replace(cfg.sweep, depths=DEPTHS),
+        model=dataclasses.replace(cfg.model, increment=5e-3, n_elements=8),
+        coupling=dataclasses.replace(cfg.coupling, mode="self_consistent", **co),
+    )
+
+
+def _result(depth: float, q_of_s, tip: float) -> DepthResult:
+    """A DepthResult on 1 mm bins with distributed load q_of_s(s) (N/m) and a tip load (N)."""
+    s = np.arange(0.5e-3, depth, 1e-3)
+    q = np.asarray(q_of_s(s), float)
+    z = np.zeros_like(s)
+    return DepthResult(depth, s, 1e-3, q, q, tip, z, z, q, tip, {})
+
+
+class Fixed:
+    """Loads independent of the shape: a smooth pull and a tip load growing with depth."""
+
+    calls = 0
+
+    def __call__(self, line, depth):
+        assert np.isclose(line.length, depth, rtol=1e-6)
+        Fixed.calls += 1
+        return _result(depth, lambda s: 0.02 * np.sin(np.pi * s / depth), 0.05 * depth)
+
+
+class TipSpring:
+    """Tip load −g·(y_tip − y_passive − offset) at each depth: it pushes back in proportion
+    to where the shape puts the tip, so plain iteration overshoots (loop gain below −1)."""
+
+    def __init__(self, cfg, gain: float, offset: float):
+        case = cfg.cases[0]
+        passive = needle.simulate(case.diameter, case.insertion_force, cfg.tissue, cfg.model,
+                                  record=cfg.sweep.depths)
+        self.ref = {round(L, 9): sh.tip()[0] for L, sh in zip(cfg.sweep.depths,
+                                                              passive.recorded, strict=True)}
+        self.gain, self.offset = gain, offset
+
+    def __call__(self, line, depth):
+        y_tip = np.asarray(line.vertices)[-1, 1]
+        f = -self.gain * (y_tip - self.ref[round(depth, 9)] - self.offset)
+        return _result(depth, lambda s: 0.0 * s, f)
+
+
+class Pull:
+    """A strong pull toward the magnet (+y) at the tip."""
+
+    def __call__(self, line, depth):
+        return _result(depth, lambda s: 0.0 * s, 0.3 * depth / 0.15)
+
+
+@pytest.mark.parametrize("mode", ["point_loads", "distributed"])
+def test_shape_independent_loads_one_iteration(mode):
+    """Loads that do not depend on the shape: iteration 1 is the measured-arc answer exactly,
+    and iteration 2 only confirms it (change 0)."""
+    cfg = _cfg()
+    case = cfg.cases[0]
+    res = coupling.run_coupled(cfg, Fixed(), loads_mode=mode)[0]
+    arc = coupling.loads_actuation(cfg, case, coupling.arc_loads(cfg, case, Fixed()), mode)
+    ref = needle.simulate(case.diameter, case.insertion_force, cfg.tissue, cfg.model,
+                          actuation=arc)
+    assert res.status == "converged" and res.iterations == 2
+    assert res.history[1].final_tip == ref.tip_deflection[-1]
+    assert res.tip_deflection == ref.tip_deflection[-1]
+    np.testing.assert_array_equal(res.history[2].change, 0.0)
+    assert np.max(res.history[1].change) > 1e-3  # the passive start was far from it
+    assert abs(ref.tip_deflection[-1] - res.passive.tip_deflection[-1]) > 1e-3
+
+
+def test_oscillation_needs_relaxation():
+    """A load law that overshoots: plain iteration oscillates with growing amplitude, Aitken
+    and a fixed ω converge to the same fixed point, where the shape reproduces itself."""
+    cfg = _cfg(max_iterations=8, relaxation="none")
+    solver = TipSpring(cfg, gain=6.0, offset=2e-3)  # N/m, m
+    plain = coupling.run_coupled(cfg, solver)[0]
+    assert plain.status == "not_converged" and plain.tip_deflection is None
+    assert len(plain.history) == 9 and "8 iterations" in plain.reason
+    steps = np.diff([h.final_tip for h in plain.history[1:]])
+    assert np.all(steps[1:] * steps[:-1] < 0)  # it oscillates
+    assert abs(steps[-1]) > abs(steps[0])  # and grows
+    results = {}
+    for relax, omega in (("aitken", 1.0), ("fixed", 0.4)):
+        c = _cfg(max_iterations=30, relaxation=relax, relaxation_factor=omega)
+        results[relax] = r = coupling.run_coupled(c, solver)[0]
+        assert r.status == "converged", r.reason
+        assert np.max(r.history[-1].change) < c.coupling.tolerance
+        assert r.iterations <= 12
+    a, f = results["aitken"].tip_deflection, results["fixed"].tip_deflection
+    assert abs(a - f) < 2 * cfg.coupling.tolerance
+    # the fixed point: the load computed on the final shape gives that shape back
+    last = results["aitken"]
+    assert abs(last.tip_deflection - last.centre_lines[-1][-1, 1]) < cfg.coupling.tolerance
+
+
+def test_snapping_is_reported_with_history():
+    cfg = _cfg()
+    res = coupling.run_coupled(cfg, Pull())[0]
+    assert res.status == "snapped" and res.tip_deflection is None
+    assert "runs into the magnet" in res.reason and "magnets[0]" in res.reason
+    assert res.iterations >= 1 and res.history[-1].final_tip > 14e-3
+
+
+def test_centre_line_keeps_length_and_deflection():
+    s = np.linspace(0.0, 0.15, 76)
+    v = 0.03 * (s / 0.15) ** 2
+    line = coupling.centre_line(s, v)
+    np.testing.assert_allclose(np.linalg.norm(np.diff(line, axis=0), axis=1), np.diff(s))
+    np.testing.assert_array_equal(line[:, 1], v)
+    assert line[-1, 0] < 0.15  # the curved needle reaches less far along x
+    with pytest.raises(ValueError, match="90 degrees"):
+        coupling.centre_line(np.array([0.0, 1e-3]), np.array([0.0, 2e-3]))
+
+
+def test_self_consistent_needs_no_measured_arc():
+    raw = load_toml(paths.DEFAULT_CONFIG)
+    for c in raw["cases"]:
+        del c["arc_tip_deflection_mm"]
+    with pytest.raises(ConfigError, match=r"cases\[0\].arc_tip_deflection_mm.*self_consistent"):
+        build_config(raw)
+    raw["coupling"] = {"mode": "self_consistent"}
+    assert build_config(raw).coupling.mode == "self_consistent"
+    raw["coupling"] = {"mode": "self_consistent", "relaxation_factor": 1.5}
+    with pytest.raises(ConfigError, match="relaxation_factor"):
+        build_config(raw)
