@@ -4,6 +4,7 @@
 #   make test                   the fast test suite
 #   make smoke                  a coarse two-depth end-to-end run into results/smoke/
 #   CONFIG=configs/x.toml make  another study into results/<name>/
+#   make fe-check               (self-consistent configs) the coupled shapes through the FE
 #   make bench                  FE and needle-model benchmarks
 #   make tissue                 tissue characterisation on the synthetic records
 #
@@ -34,10 +35,11 @@ export MKL_NUM_THREADS := 1
 export MPLBACKEND := Agg
 export PYTHONHASHSEED := 0
 
-.PHONY: reproduce all test smoke lint bench bench-fem bench-needle tissue clean distclean venv help
+.PHONY: reproduce all test smoke lint bench bench-fem bench-needle tissue clean distclean venv help \
+        fe-check
 
 help:
-	@sed -n '2,10p' Makefile
+	@sed -n '2,11p' Makefile
 
 venv: $(INSTALLED)
 
@@ -102,6 +104,24 @@ AIR := $(if $(HAS_AIR),$(OUT)/air_check.json)
 
 reproduce all: $(OUT)/provenance.json
 
+ifeq ($(COUPLING),self_consistent)
+# The shape comes from the model: one coupled step (magnetostatics on the model's shapes,
+# iterated) writes every table and figure; no meshes, sweep files, fits or model step.
+COUPLED_OUT := $(OUT)/table1.csv $(OUT)/coupling.csv $(OUT)/comparison.csv $(OUT)/coupled.json \
+               $(OUT)/figures/coupling_iterations.png $(OUT)/figures/coupled_shapes.png
+COUPLE_CODE := $(FEM_CODE) $(MODEL_CODE) pipeline/coupling.py pipeline/reduce.py pipeline/fits.py
+
+$(COUPLED_OUT) &: $(STAMPS)/couple.json $(COUPLE_CODE) | $(INSTALLED)
+	$(RUN) couple --config $(CONFIG) --out $(OUT)
+
+# Minutes: every depth of every diameter meshed and solved by the 3-D FE once.
+fe-check: $(OUT)/fe_check.json
+$(OUT)/fe_check.json: $(STAMPS)/couple.json $(COUPLE_CODE) | $(INSTALLED)
+	$(RUN) couple-fe-check --config $(CONFIG) --out $@
+
+$(OUT)/provenance.json: $(COUPLED_OUT)
+	$(RUN) provenance --config $(CONFIG) --out $@ $^
+else
 $(MESHDIR)/%.msh: $(STAMPS)/fem-%.json $(FEM_CODE) | $(INSTALLED)
 	$(RUN) mesh --config $(CONFIG) --case $* --out $@
 
@@ -128,4 +148,5 @@ $(OUT)/air_check.json: $(STAMPS)/air.json $(FEM_CODE) pipeline/reduce.py pipelin
 
 $(OUT)/provenance.json: $(FITS) $(MODEL_OUT) $(LOAD_FIGS) $(AIR)
 	$(RUN) provenance --config $(CONFIG) --out $@ $^
+endif
 endif

@@ -51,6 +51,8 @@ def _parser() -> argparse.ArgumentParser:
     sp = step("figures", "draw Fig. 7 and Fig. 8 from the FE loads")
     sp.add_argument("--forces", type=Path, required=True, help="results/forces folder")
     sp.add_argument("--loads", type=Path, required=True, help="results/loads folder")
+    step("couple", "self-consistent coupling: tables, history and figures into OUT (folder)")
+    step("couple-fe-check", "run the coupled shapes through the 3-D FE once (writes OUT, JSON)")
     step("air-check", "the paper's §3.3 in-air bending check")
     sp = step("provenance", "record config, commit, versions and result hashes")
     sp.add_argument("files", type=Path, nargs="*")
@@ -114,6 +116,22 @@ def _run(args: argparse.Namespace) -> None:
             cfg, args.forces / tag, fits, args.out / "figures" / "fig7.png", first.diameter
         )
         figures.fig8(cfg, args.loads, args.loads / "fits.json", args.out / "figures" / "fig8.png")
+    elif args.step in ("couple", "couple-fe-check"):
+        from pipeline import coupling
+
+        def say(line: str) -> None:
+            print(line, file=sys.stderr)
+
+        t0 = time.perf_counter()
+        if args.step == "couple":
+            variants = coupling.write_coupled_outputs(cfg, args.out, progress=say)
+            for mode in ("point_loads", "distributed"):
+                for r in variants[mode]:
+                    say(f"d{r.diameter * 1e3:.2f} {mode}: {r.status} after {r.iterations} "
+                        f"iterations ({r.reason})")
+        else:
+            coupling.fe_check(cfg, args.out, progress=say)
+        say(f"{args.step}: {time.perf_counter() - t0:.1f} s")
     elif args.step == "air-check":
         res = stages.run_air_check(cfg, args.out, args.out.with_name("air_check_q.csv"))
         print(

@@ -85,6 +85,10 @@ def _stage_inputs(cfg: Config) -> dict[str, Any]:
     stamps["model"] = {"cases": model_cases, **{k: r.get(k) for k in ("tissue", "model", "fig10")}}
     if cfg.loads.mode != "point_loads":  # the default leaves the stamp as it was
         stamps["model"]["loads_mode"] = cfg.loads.mode
+    stamps["couple"] = {
+        k: r.get(k)
+        for k in ("cases", "sweep", "magnets", "fem", "loads", "tissue", "model", "coupling")
+    }
     stamps["air"] = {
         "magnets": r["magnets"],
         "fem": r["fem"],
@@ -137,6 +141,7 @@ def write_targets(cfg: Config, config_path: Path, out: Path) -> list[str]:
         f"HAS_FIG10 := {'1' if cfg.fig10 is not None else ''}",
         f"HAS_CALIBRATION := {'1' if all(c.passive_exp is not None for c in cfg.cases) else ''}",
         f"LOADS_MODE := {cfg.loads.mode}",
+        f"COUPLING := {cfg.coupling.mode if cfg.coupling is not None else 'measured_arc'}",
         "",
     ]
     _write_if_changed(out, "\n".join(lines))

@@ -147,3 +147,26 @@ def test_self_consistent_needs_no_measured_arc():
     raw["coupling"] = {"mode": "self_consistent", "relaxation_factor": 1.5}
     with pytest.raises(ConfigError, match="relaxation_factor"):
         build_config(raw)
+
+
+def test_coupled_outputs(tmp_path):
+    """The coupled step's files; with shape-independent loads the two point-load variants
+    agree exactly, and the history ends with a zero change."""
+    from pipeline.io import read_columns
+
+    cfg = _cfg()
+    coupling.write_coupled_outputs(cfg, tmp_path, Fixed())
+    comp = (tmp_path / "comparison.csv").read_text().splitlines()
+    assert comp[0] == ",".join(coupling.COMPARISON_COLUMNS) and len(comp) == 4
+    rows = [r.split(",") for r in comp[1:]]
+    assert [r[0] for r in rows] == [v[0] for v in coupling.VARIANTS]
+    assert rows[0][2] == rows[1][2] and rows[1][5] == "converged" and rows[1][6] == "2"
+    hist = read_columns(tmp_path / "coupling.csv", coupling.COUPLING_COLUMNS, allow_nan=True)
+    assert set(hist["iteration"]) == {0.0, 1.0, 2.0}
+    np.testing.assert_array_equal(hist["change_mm"][hist["iteration"] == 2], 0.0)
+    t1 = (tmp_path / "table1.csv").read_text().splitlines()
+    from pipeline.model_stage import TABLE1_COLUMNS
+
+    assert t1[0] == ",".join(TABLE1_COLUMNS) and len(t1) == 2
+    for f in ("coupled.json", "figures/coupling_iterations.png", "figures/coupled_shapes.png"):
+        assert (tmp_path / f).stat().st_size > 0
