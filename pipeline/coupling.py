@@ -57,8 +57,9 @@ __all__ = [
 
 STATUSES = ("converged", "snapped", "not_converged")
 
-#: solver(needle centre line, depth m) -> loads at that depth (fem.study.DepthResult)
-Solver = Callable[[NeedlePolyline, float], DepthResult]
+#: solver(needle, depth m) -> loads at that depth (fem.study.DepthResult); the needle is a
+#: fem.NeedlePolyline (the coupled loop) or a fem.NeedleArc (the measured arc)
+Solver = Callable[[NeedlePolyline | NeedleArc, float], DepthResult]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -233,10 +234,8 @@ def arc_loads(cfg, case, solver: Solver) -> list[DepthResult]:
     radius = arc_radius(cfg.sweep.arc_length, case.arc_tip_deflection,
                         "cases.arc_tip_deflection_mm")
     bend = -1 if cfg.sweep.arc_bend == "away" else 1
-    arc = NeedleArc(case.diameter, radius, bend, tuple(cfg.sweep.depths))
-    step = cfg.coupling.centre_line_step
-    lines = [arc.points(_grid(L, step)) for L in cfg.sweep.depths]
-    return _solve_all(solver, case.diameter, lines, cfg.sweep.depths)
+    return [solver(NeedleArc(case.diameter, radius, bend, (float(L),)), float(L))
+            for L in cfg.sweep.depths]
 
 
 # ------------------------------------------------------------------ solvers ---
@@ -248,10 +247,17 @@ def default_solver(cfg) -> Solver:
     kind = getattr(cfg.fem, "solver", "fe")
     magnets = tuple(cfg.magnets)
     if kind == "wire":
-        from fem import wire
+        from fem import needle_material, wire
+        from fem.sources import magnet_source
 
-        def solve_wire(line: NeedlePolyline, depth: float) -> DepthResult:
-            return wire.solve_depth(magnets, line, depth, cfg.fem)
+        # One source and one material for every shape (building them is most of the cost
+        # of a wire solve); each shape needs its own field table along its centre line.
+        field = magnet_source(magnets, tuple(cfg.fem.source_cells))
+        material = needle_material(cfg.fem.bh_curve, cfg.fem.linear_mur)
+
+        def solve_wire(line: NeedlePolyline | NeedleArc, depth: float) -> DepthResult:
+            state = wire.prepare(magnets, line, cfg.fem, material, field)
+            return wire.solve_depth(magnets, line, depth, cfg.fem, state=state)
 
         return solve_wire
     return fe_solver(magnets, cfg.fem)
@@ -262,8 +268,8 @@ def fe_solver(magnets, fem_settings) -> Solver:
     from fem import mesh_geometry
     from fem.study import NeedleStudy
 
-    def solve_fe(line: NeedlePolyline, depth: float) -> DepthResult:
-        cut = NeedlePolyline(line.diameter, line.vertices, (depth,))
+    def solve_fe(line: NeedlePolyline | NeedleArc, depth: float) -> DepthResult:
+        cut = dataclasses.replace(line, cuts=(depth,))
         with tempfile.TemporaryDirectory(prefix="couple-fe-") as tmp:
             mesh = Path(tmp) / f"{paths.depth_tag(depth)}.msh"
             mesh_geometry(magnets, cut, fem_settings, mesh)
