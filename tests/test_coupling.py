@@ -170,3 +170,29 @@ def test_coupled_outputs(tmp_path):
     assert t1[0] == ",".join(TABLE1_COLUMNS) and len(t1) == 2
     for f in ("coupled.json", "figures/coupling_iterations.png", "figures/coupled_shapes.png"):
         assert (tmp_path / f).stat().st_size > 0
+
+
+def _wire_cfg(kt_factor: float):
+    cfg = load_config(paths.ROOT / "configs" / "paper_coupled.toml")
+    return dataclasses.replace(
+        cfg,
+        cases=cfg.cases[:1],
+        sweep=dataclasses.replace(cfg.sweep, depths=(0.05, 0.1, 0.15)),
+        coupling=dataclasses.replace(cfg.coupling, centre_line_step=5e-3),
+        tissue=dataclasses.replace(cfg.tissue, stiffness=cfg.tissue.stiffness * kt_factor),
+        model=dataclasses.replace(cfg.model, increment=5e-3, n_elements=8),
+        loads=dataclasses.replace(cfg.loads, mode="distributed"),
+    )
+
+
+def test_wire_solver_in_the_loop():
+    """With the real thin-wire solver: the paper's gel lets the loads on the passive shape
+    pull the needle into the magnet at once; a ten times stiffer gel converges, close to
+    the measured-arc answer."""
+    cfg = _wire_cfg(1.0)
+    soft = coupling.run_coupled(cfg)[0]
+    assert soft.status == "snapped" and soft.iterations == 1
+    assert soft.history[1].final_tip > 14e-3  # past the magnet's near face
+    stiff = coupling.run_coupled(_wire_cfg(10.0))[0]
+    assert stiff.status == "converged" and stiff.iterations <= 8, stiff.reason
+    assert -0.045 < stiff.tip_deflection < -0.01  # on the bevel side, short of passive
