@@ -375,6 +375,7 @@ def _run_case(cfg, case, solver: Solver, mode: str, progress) -> CoupledResult:
         hit = _contact(cfg.magnets, [_contact_line(g, v) for g, v in zip(grids, new, strict=True)],
                        case.diameter)
         if hit is not None:
+            history[-1] = dataclasses.replace(history[-1], relaxation=math.nan)  # none follows
             return done("snapped", f"iteration {k}: the model's needle runs into the magnet "
                                    f"({hit})")
         state = [s + omega * (n - s) for n, s in zip(new, state, strict=True)]
@@ -382,6 +383,7 @@ def _run_case(cfg, case, solver: Solver, mode: str, progress) -> CoupledResult:
         try:
             lines = [centre_line(g, v) for g, v in zip(grids, state, strict=True)]
         except ValueError:
+            history[-1] = dataclasses.replace(history[-1], relaxation=math.nan)
             return done("not_converged", f"iteration {k}: the next shape turns the needle by "
                                          "more than 90 degrees (beyond the beam model)")
     toward = np.array([h.final_tip for h in history[1:]])  # + is toward the magnet
@@ -483,6 +485,10 @@ def table1_rows(cfg, results: Sequence[CoupledResult]) -> list[list]:
     return rows
 
 
+def _round(v: float, digits: int = 6) -> float:
+    return float(f"{v:.{digits}g}")
+
+
 def summary(cfg, variants: dict) -> dict:
     """What each coupled run did, for ``coupled.json`` (mm, no timings)."""
     out = {}
@@ -493,9 +499,12 @@ def summary(cfg, variants: dict) -> dict:
                 "reason": r.reason,
                 "iterations": r.iterations,
                 "active_model_mm": _bevel(cfg, r.tip_deflection),
-                "final_tip_per_iteration_mm": [_bevel(cfg, h.final_tip) for h in r.history],
+                "final_tip_per_iteration_mm": [
+                    _round(_bevel(cfg, h.final_tip)) for h in r.history
+                ],
                 "relaxation_per_iteration": [
-                    None if math.isnan(h.relaxation) else h.relaxation for h in r.history
+                    None if math.isnan(h.relaxation) else _round(h.relaxation)
+                    for h in r.history
                 ],
             }
             for r in variants[mode]
@@ -561,6 +570,8 @@ def _plot_iterations(cfg, variants: dict, path: Path) -> None:
 
 
 def _plot_shapes(cfg, variants: dict, path: Path) -> None:
+    from matplotlib.patches import Rectangle
+
     from fem import magnets_bounding_box
     from pipeline.plotting import DOUBLE, save, subplots
 
@@ -583,9 +594,12 @@ def _plot_shapes(cfg, variants: dict, path: Path) -> None:
         if case.active_exp is not None:
             ax.plot(cfg.model.depth * 1e3, cfg.model.bevel_sign * case.active_exp * 1e3, "o",
                     mfc="none", color="C0", label="active, experiment")
-        ax.axhspan(lo[1] * 1e3, max(hi[1] * 1e3, lo[1] * 1e3 + 1), color="0.85", lw=0)
-        ax.set_ylim(top=max(lo[1] * 1e3 + 10, 20))
-        ax.set_title(f"{case.diameter * 1e3:.2f} mm (grey: magnet's y range)")
+        for m in cfg.magnets:  # the magnets' x-y outline (bounding box)
+            mlo, mhi = (b * 1e3 for b in m.bounding_box())
+            ax.add_patch(Rectangle((mlo[0], mlo[1]), mhi[0] - mlo[0], mhi[1] - mlo[1],
+                                   color="0.8", lw=0, zorder=0))
+        ax.set_ylim(top=lo[1] * 1e3 + 12)
+        ax.set_title(f"{case.diameter * 1e3:.2f} mm (grey: magnet)")
         ax.set_xlabel("x (mm)")
     axes[0][0].set_ylabel("v (mm, +y toward magnet)")
     axes[0][-1].legend(fontsize=5.5)
