@@ -439,9 +439,10 @@ def _bevel(cfg, v: float | None) -> float | None:
 
 
 def _err(exp_mm: float | None, model_mm: float | None) -> float | None:
-    if exp_mm is None or model_mm is None or exp_mm == 0:
-        return None
-    return (exp_mm - model_mm) / exp_mm * 100.0
+    """(experiment − model)/experiment · 100, as Table 1 (the model stage's rule)."""
+    from pipeline.model_stage import _err as table1_err
+
+    return table1_err(exp_mm, model_mm)
 
 
 def comparison_rows(cfg, variants: dict) -> list[list]:
@@ -547,6 +548,8 @@ _MARK = {"converged": "o", "snapped": "x", "not_converged": "s"}
 
 
 def _plot_iterations(cfg, variants: dict, path: Path) -> None:
+    from matplotlib.ticker import MaxNLocator
+
     from pipeline.plotting import SINGLE, save, subplots
 
     fig, ax = subplots(width=SINGLE, aspect=0.8)
@@ -562,6 +565,7 @@ def _plot_iterations(cfg, variants: dict, path: Path) -> None:
             ax.axhline(case.active_exp * 1e3, color=f"C{k}", lw=0.6, ls=":")
     for status, m in _MARK.items():
         ax.plot([], [], m, color="k", mfc="none", label=status.replace("_", " "))
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("iteration (0 = passive)")
     ax.set_ylabel("tip deflection at full depth (mm, bevel side)")
     ax.set_title("self-consistent coupling (dotted: experiment)")

@@ -85,10 +85,12 @@ def _stage_inputs(cfg: Config) -> dict[str, Any]:
     stamps["model"] = {"cases": model_cases, **{k: r.get(k) for k in ("tissue", "model", "fig10")}}
     if cfg.loads.mode != "point_loads":  # the default leaves the stamp as it was
         stamps["model"]["loads_mode"] = cfg.loads.mode
-    stamps["couple"] = {
-        k: r.get(k)
-        for k in ("cases", "sweep", "magnets", "fem", "loads", "tissue", "model", "coupling")
-    }
+    if cfg.coupling is not None and cfg.coupling.mode == "self_consistent":
+        # The coupled step replaces mesh/sweep/loads/fits/model and depends on all of them.
+        stamps["couple"] = {
+            k: r.get(k)
+            for k in ("cases", "sweep", "magnets", "fem", "loads", "tissue", "model", "coupling")
+        }
     stamps["air"] = {
         "magnets": r["magnets"],
         "fem": r["fem"],

@@ -196,3 +196,14 @@ def test_wire_solver_in_the_loop():
     stiff = coupling.run_coupled(_wire_cfg(10.0))[0]
     assert stiff.status == "converged" and stiff.iterations <= 8, stiff.reason
     assert -0.045 < stiff.tip_deflection < -0.01  # on the bevel side, short of passive
+
+
+def test_self_consistent_configs_take_the_coupled_graph(tmp_path):
+    from pipeline.stages import write_targets
+
+    for name, mode in (("paper.toml", "measured_arc"), ("paper_coupled.toml", "self_consistent")):
+        cfg = load_config(paths.ROOT / "configs" / name)
+        out = tmp_path / name / "targets.mk"
+        changed = write_targets(cfg, paths.ROOT / "configs" / name, out)
+        assert f"COUPLING := {mode}" in out.read_text()
+        assert ("couple" in changed) == (mode == "self_consistent")
