@@ -4,6 +4,7 @@
 #   make test                   the fast test suite
 #   make smoke                  a coarse two-depth end-to-end run into results/smoke/
 #   CONFIG=configs/x.toml make  another study into results/<name>/
+#   make fe-check               (self-consistent configs) the coupled shapes through the FE
 #   make bench                  FE, needle-model and FE-vs-wire benchmarks
 #   make tissue                 tissue characterisation on the synthetic records
 #   make sensitivity | bands    the Morris study and the active prediction bands (long runs)
@@ -36,7 +37,7 @@ export MPLBACKEND := Agg
 export PYTHONHASHSEED := 0
 
 .PHONY: reproduce all test smoke lint bench bench-fem bench-needle bench-wire tissue clean distclean venv help \
-        sensitivity bands
+        sensitivity bands fe-check
 
 help:
 	@sed -n '2,11p' Makefile
@@ -154,6 +155,24 @@ AIR := $(if $(HAS_AIR),$(OUT)/air_check.json)
 
 reproduce all: $(OUT)/provenance.json
 
+ifeq ($(COUPLING),self_consistent)
+# The shape comes from the model: one coupled step (magnetostatics on the model's shapes,
+# iterated) writes every table and figure; no meshes, sweep files, fits or model step.
+COUPLED_OUT := $(OUT)/table1.csv $(OUT)/coupling.csv $(OUT)/comparison.csv $(OUT)/coupled.json \
+               $(OUT)/figures/coupling_iterations.png $(OUT)/figures/coupled_shapes.png
+COUPLE_CODE := $(FEM_CODE) $(MODEL_CODE) pipeline/coupling.py pipeline/reduce.py pipeline/fits.py
+
+$(COUPLED_OUT) &: $(STAMPS)/couple.json $(COUPLE_CODE) | $(INSTALLED)
+	$(RUN) couple --config $(CONFIG) --out $(OUT)
+
+# Minutes: every depth of every diameter meshed and solved by the 3-D FE once.
+fe-check: $(OUT)/fe_check.json
+$(OUT)/fe_check.json: $(STAMPS)/couple.json $(COUPLE_CODE) | $(INSTALLED)
+	$(RUN) couple-fe-check --config $(CONFIG) --out $@
+
+$(OUT)/provenance.json: $(COUPLED_OUT) $(CORE_CODE)
+	$(RUN) provenance --config $(CONFIG) --out $@ $(filter $(OUT)/%,$^)
+else
 # The mesh depends on the [fem] keys that shape it (mesh-*.json), not on solver settings.
 $(MESHDIR)/%.msh: $(STAMPS)/mesh-%.json $(FEM_CODE) | $(INSTALLED)
 	$(RUN) mesh --config $(CONFIG) --case $* --out $@
@@ -174,8 +193,10 @@ $(OUT)/loads/%.csv: $(OUT)/forces/%/manifest.json $(STAMPS)/loads.json $(CORE_CO
 $(FITS): $(LOADS) $(STAMPS)/loads.json $(CORE_CODE)
 	$(RUN) fits --config $(CONFIG) --out $@ $(LOADS)
 
-$(MODEL_OUT) &: $(FITS) $(STAMPS)/model.json $(MODEL_CODE)
-	$(RUN) model --config $(CONFIG) --fits $(FITS) --out $(OUT)
+# Point-load mode reads the fits; distributed mode the per-depth q(s) tables.
+MODEL_LOADS := $(if $(filter distributed,$(LOADS_MODE)),$(CASES:%=$(OUT)/forces/%/manifest.json),$(FITS))
+$(MODEL_OUT) &: $(MODEL_LOADS) $(STAMPS)/model.json $(MODEL_CODE)
+	$(RUN) model --config $(CONFIG) --fits $(FITS) --forces $(OUT)/forces --out $(OUT)
 
 $(LOAD_FIGS) &: $(FITS) $(LOADS) $(CASES:%=$(OUT)/forces/%/manifest.json) $(FIGURE_CODE)
 	$(RUN) figures --config $(CONFIG) --forces $(OUT)/forces --loads $(OUT)/loads --out $(OUT)
@@ -185,5 +206,6 @@ $(OUT)/air_check.json: $(STAMPS)/air.json $(FEM_CODE)
 
 $(OUT)/provenance.json: $(FITS) $(MODEL_OUT) $(LOAD_FIGS) $(AIR) $(CORE_CODE)
 	$(RUN) provenance --config $(CONFIG) --out $@ $(filter $(OUT)/%,$^)
+endif
 endif
 endif

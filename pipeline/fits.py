@@ -77,6 +77,11 @@ class LoadFitOptions:
     residual_warn: float = dataclasses.field(default=0.1, metadata={"gt": 0.0})
     #: Warn when the stage split rests on a tip load (|F2| at the switch) below this.
     noise_floor: float = dataclasses.field(default=0.5e-3, metadata={"unit": "mN", "ge": 0.0})
+    #: What the needle model takes: the paper's fitted point loads, or the full q(s) of every
+    #: solved depth interpolated in depth (``needle.DistributedLoads``; no fits involved).
+    mode: str = dataclasses.field(
+        default="point_loads", metadata={"choices": ("point_loads", "distributed")}
+    )
 
 
 def fit_polynomial(

@@ -87,7 +87,7 @@ def _stage_inputs(cfg: Config) -> dict[str, Any]:
     mesh_fem = {k: v for k, v in r["fem"].items() if k in MESH_KEYS}
     stamps = {}
     for i, (case, raw) in enumerate(zip(cfg.cases, r["cases"], strict=True)):
-        geom = {k: raw[k] for k in ("diameter_mm", "arc_tip_deflection_mm")}
+        geom = {k: raw.get(k) for k in ("diameter_mm", "arc_tip_deflection_mm")}
         if case.centre_line_csv is not None:
             geom["centre_line_sha256"] = _file_sha(files[f"cases[{i}].centre_line_csv"])
         tag = paths.diameter_tag(case.diameter)
@@ -97,6 +97,19 @@ def _stage_inputs(cfg: Config) -> dict[str, Any]:
     stamps["loads"] = {"loads": r["loads"]}
     model_cases = [{k: v for k, v in c.items() if k != "arc_tip_deflection_mm"} for c in r["cases"]]
     stamps["model"] = {"cases": model_cases, **{k: r.get(k) for k in ("tissue", "model", "fig10")}}
+    if cfg.loads.mode != "point_loads":  # the default leaves the stamp as it was
+        stamps["model"]["loads_mode"] = cfg.loads.mode
+    if cfg.coupling is not None and cfg.coupling.mode == "self_consistent":
+        # The coupled step replaces mesh/sweep/loads/fits/model and depends on all of them.
+        stamps["couple"] = {
+            **{
+                k: r.get(k)
+                for k in (
+                    "cases", "sweep", "magnets", "fem", "loads", "tissue", "model", "coupling"
+                )
+            },
+            **bh,
+        }
     # The air check reads E from [model] and the reduction settings from [loads], no more.
     reduction = ("stage_moment_tol", "end_zone_mm")
     stamps["air"] = {
@@ -210,6 +223,8 @@ def write_targets(
         f"HAS_CALIBRATION := {'1' if all(c.passive_exp is not None for c in cfg.cases) else ''}",
         # "wire": the sweep needs no mesh (fem.wire), so make builds none.
         f"SOLVER := {cfg.fem.solver}",
+        f"LOADS_MODE := {cfg.loads.mode}",
+        f"COUPLING := {cfg.coupling.mode if cfg.coupling is not None else 'measured_arc'}",
         "# Files the config names: editing one rewrites the stamps that hash it.",
         f"USER_FILES := {_make_words(files)}",
         f"{_make_words([_repo_relative(out)])}: $(USER_FILES)",
