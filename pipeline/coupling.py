@@ -39,7 +39,7 @@ import needle
 from fem import NeedleArc, NeedlePolyline, arc_radius
 from fem.study import COLUMNS, DepthResult
 from pipeline import paths
-from pipeline.fits import LOADS_COLUMNS, fit_diameter, loads_rows
+from pipeline.fits import fit_diameter, fits_document, loads_columns
 from pipeline.reduce import reduce_sweep
 
 __all__ = [
@@ -211,10 +211,8 @@ def loads_actuation(cfg, case, results: Sequence[DepthResult], mode: str):
         s, ds, cols = r.table()
         samples.append((r.depth, s, cols["q_N_per_m"], ds))
     pl, _ = reduce_sweep(samples, cfg.loads.stage_moment_tol, cfg.loads.end_zone)
-    rows = [dict(zip(LOADS_COLUMNS, row, strict=True)) for row in loads_rows(pl)]
-    entry = fit_diameter(rows, round(case.diameter * 1e3, 6), cfg.loads)
-    doc = {"diameters": {f"{case.diameter * 1e3:.2f}": entry}}
-    return needle.fits_from_document(doc, case.diameter, "coupling fits")
+    entry = fit_diameter(loads_columns(pl), round(case.diameter * 1e3, 9), cfg.loads)
+    return needle.fits_from_document(fits_document([entry]), case.diameter, "coupling fits")
 
 
 def _solve_all(solver: Solver, diameter: float, lines, depths) -> list[DepthResult]:

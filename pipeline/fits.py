@@ -134,6 +134,17 @@ def loads_rows(loads: Sequence[StageLoads]) -> list[list[Any]]:
     ]
 
 
+def loads_columns(loads: Sequence[StageLoads]) -> dict[str, np.ndarray]:
+    """The columns of a loads table (as :func:`read_loads_table` returns them) from point
+    loads in memory: empty cells are NaN. For studies and the coupled loop, which fit
+    without writing ``results/loads/d*.csv``."""
+    rows = loads_rows(loads)
+    return {
+        name: np.array([np.nan if r[i] is None else r[i] for r in rows], float)
+        for i, name in enumerate(LOADS_COLUMNS)
+    }
+
+
 def read_loads_table(path: str | Path, depths: Sequence[float]) -> dict[str, np.ndarray]:
     """Columns of a loads table (``results/loads/d*.csv``), checked against the sweep.
 

@@ -150,10 +150,11 @@ def _load_all_fits(cfg, options, fits_path: Path | None, forces_dir: Path | None
         except needle.LoadsError as exc:
             raise needle.LoadsError(f"{source}: {exc}") from None
         fits[case.diameter] = f
-    # The schema is needle's; whether the numbers are plausible (no absurd coefficients)
-    # is checked here, before any run.
-    keys = [paths.diameter_key(c.diameter) for c in cfg.cases]
-    check_plausible(json.loads(Path(fits_path).read_text()), fits_path, keys)
+    if not distributed:
+        # The schema is needle's; whether the numbers are plausible (no absurd
+        # coefficients) is checked here, before any run.
+        keys = [paths.diameter_key(c.diameter) for c in cfg.cases]
+        check_plausible(json.loads(Path(fits_path).read_text()), fits_path, keys)
     return fits
 
 

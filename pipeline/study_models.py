@@ -180,18 +180,12 @@ def fit_loads(cfg, diameter: float, samples) -> Any:
 
     samples : [(depth m, s m (n,), q N/m (n,), ds m (n,) or None)] in increasing depth.
     """
-    import numpy as np
-
     from needle.loads import fits_from_document
-    from pipeline.fits import LOADS_COLUMNS, fit_diameter, fits_document, loads_rows
+    from pipeline.fits import fit_diameter, fits_document, loads_columns
     from pipeline.reduce import reduce_sweep
 
     loads, _ = reduce_sweep(samples, cfg.loads.stage_moment_tol, cfg.loads.end_zone)
-    rows = loads_rows(loads)
-    cols = {
-        name: np.array([np.nan if r[i] is None else r[i] for r in rows], float)
-        for i, name in enumerate(LOADS_COLUMNS)
-    }
+    cols = loads_columns(loads)
     doc = fits_document([fit_diameter(cols, round(diameter * 1e3, 9), cfg.loads)])
     return fits_from_document(doc, diameter)
 

@@ -199,11 +199,13 @@ def test_wire_solver_in_the_loop():
 
 
 def test_self_consistent_configs_take_the_coupled_graph(tmp_path):
-    from pipeline.stages import write_targets
+    from pipeline.provenance import write_targets
 
     for name, mode in (("paper.toml", "measured_arc"), ("paper_coupled.toml", "self_consistent")):
         cfg = load_config(paths.ROOT / "configs" / name)
         out = tmp_path / name / "targets.mk"
-        changed = write_targets(cfg, paths.ROOT / "configs" / name, out)
+        changed = write_targets(
+            cfg, paths.ROOT / "configs" / name, out, results=tmp_path / name / "results"
+        )
         assert f"COUPLING := {mode}" in out.read_text()
         assert ("couple" in changed) == (mode == "self_consistent")
