@@ -4,7 +4,7 @@ After Datla et al., Med. Eng. Phys. 36 (2014) 285–293, Eqs. (1)–(14), (18)�
 gap of the text closed explicitly (docs/needle-model.md). SI units for all inputs and outputs.
 """
 
-from needle.calibrate import Calibration, calibrate, force_for, passive_tip
+from needle.calibrate import Calibration, CalibrationError, calibrate, force_for, passive_tip
 from needle.insertion import Actuation, InsertionResult, depth_grid, section, simulate
 from needle.loads import FitLoads, LoadsError, PointLoads, load_fits
 from needle.params import ModelOptions, Tissue
@@ -12,6 +12,7 @@ from needle.params import ModelOptions, Tissue
 __all__ = [
     "Actuation",
     "Calibration",
+    "CalibrationError",
     "FitLoads",
     "InsertionResult",
     "LoadsError",

@@ -20,7 +20,11 @@ from scipy.optimize import brentq, least_squares
 from needle.insertion import simulate
 from needle.params import ModelOptions, Tissue
 
-__all__ = ["Calibration", "calibrate", "force_for", "passive_tip"]
+__all__ = ["Calibration", "CalibrationError", "calibrate", "force_for", "passive_tip"]
+
+
+class CalibrationError(ValueError):
+    """The calibration did not converge, or the target cannot be reached (one line)."""
 
 
 def passive_tip(diameter: float, force: float, tissue: Tissue, options: ModelOptions) -> float:
@@ -42,11 +46,14 @@ class Calibration:
 
 
 def calibrate(diameters: Sequence[float], targets: Sequence[float], forces0: Sequence[float],
-              tissue: Tissue, options: ModelOptions) -> Calibration:
+              tissue: Tissue, options: ModelOptions, max_evaluations: int = 60) -> Calibration:
     """Fit P per diameter and one β to passive tip deflections ``targets`` (m).
 
     diameters, targets, forces0 : (k,) m, m, N (start values: the paper's P); the start β
     is options.cut_angle. Relative residuals, parameters log P and β (config unit).
+    max_evaluations : the optimiser's budget of residual evaluations (scipy's max_nfev).
+    Raises :class:`CalibrationError` if the optimiser reports failure (its status ≤ 0, e.g.
+    the budget ran out) or ends on a non-finite residual.
     """
     d = np.asarray(diameters, float)
     t = np.asarray(targets, float)
@@ -68,7 +75,13 @@ def calibrate(diameters: Sequence[float], targets: Sequence[float], forces0: Seq
     # residual k depends on (P_k, β) only: finite differences perturb all P at once
     sparsity = np.hstack((np.eye(d.size), np.ones((d.size, 1))))
     sol = least_squares(resid, x0, bounds=bounds, diff_step=1e-4, xtol=1e-10, ftol=1e-12,
-                        gtol=1e-12, max_nfev=60, jac_sparsity=sparsity)
+                        gtol=1e-12, max_nfev=max_evaluations, jac_sparsity=sparsity)
+    if not sol.success or not np.all(np.isfinite(sol.fun)):
+        worst = float(np.max(np.abs(sol.fun))) * 100
+        raise CalibrationError(
+            f"calibration of insertion_force_mN and cut_angle failed after {sol.nfev} "
+            f"evaluations (status {sol.status}: {sol.message}); worst relative residual "
+            f"{worst:.3g} %")
     defl = model(sol.x)
     return Calibration(tuple(float(math.exp(v)) for v in sol.x[:-1]), float(sol.x[-1]),
                        tuple(float(v) for v in defl), tuple(float(v) for v in (t - defl) / t * 100),
@@ -77,6 +90,23 @@ def calibrate(diameters: Sequence[float], targets: Sequence[float], forces0: Seq
 
 def force_for(diameter: float, target: float, tissue: Tissue, options: ModelOptions,
               bracket: tuple[float, float] = (1e-4, 1.0)) -> float:
-    """The insertion force (N) giving passive tip deflection ``target`` (m) at options' β."""
-    return brentq(lambda p: passive_tip(diameter, p, tissue, options) - target, *bracket,
-                  xtol=1e-9, rtol=1e-8)
+    """The insertion force (N) giving passive tip deflection ``target`` (m) at options' β.
+
+    Raises :class:`CalibrationError` if no force in ``bracket`` (N) reaches the target, or
+    the root finder does not converge.
+    """
+    def f(p):
+        return passive_tip(diameter, p, tissue, options) - target
+
+    lo, hi = f(bracket[0]), f(bracket[1])
+    if lo * hi > 0:
+        raise CalibrationError(
+            f"passive tip deflection {target * 1e3:g} mm of the {diameter * 1e3:.2f} mm needle: "
+            f"not reached by insertion_force_mN in [{bracket[0] * 1e3:g}, {bracket[1] * 1e3:g}] "
+            f"(reachable {(lo + target) * 1e3:.4g} to {(hi + target) * 1e3:.4g} mm)")
+    p, info = brentq(f, *bracket, xtol=1e-9, rtol=1e-8, full_output=True, disp=False)
+    if not info.converged:
+        raise CalibrationError(
+            f"insertion_force_mN for the {diameter * 1e3:.2f} mm needle: root finder stopped "
+            f"after {info.iterations} iterations ({info.flag})")
+    return p

@@ -99,3 +99,23 @@ def test_calibration_recovers_known_forces():
         assert force_for(d, t, TISSUE, opts) == pytest.approx(p, rel=1e-5)
     cal = calibrate([d for d, _ in CASES], targets, [p for _, p in CASES], TISSUE, opts)
     assert max(abs(e) for e in cal.errors_pct) < 1e-3
+
+
+def test_calibration_that_runs_out_of_evaluations_raises():
+    """The optimiser's status is checked: a budget too small to converge is an error."""
+    from needle import CalibrationError, calibrate
+
+    opts = dataclasses.replace(OPTIONS, increment=5e-3, n_elements=4)
+    targets = [36e-3, 27e-3, 22.2e-3]
+    with pytest.raises(CalibrationError, match="failed after .* evaluations") as err:
+        calibrate([d for d, _ in CASES], targets, [p for _, p in CASES], TISSUE, opts,
+                  max_evaluations=2)
+    assert "\n" not in str(err.value)
+
+
+def test_force_for_an_unreachable_target_raises():
+    from needle import CalibrationError, force_for
+
+    opts = dataclasses.replace(OPTIONS, increment=5e-3, n_elements=4)
+    with pytest.raises(CalibrationError, match="not reached by insertion_force_mN"):
+        force_for(D, 0.5, TISSUE, opts, bracket=(1e-4, 1e-2))
