@@ -6,12 +6,13 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Iterable, Sequence
+from itertools import pairwise
 
 from needle.insertion import simulate
 from needle.params import ModelOptions, Tissue
 
-__all__ = ["READINGS", "basis_convergence", "increment_convergence", "passive_column",
-           "readings_table"]
+__all__ = ["READINGS", "basis_convergence", "crossing_increments", "increment_convergence",
+           "increment_scan", "passive_column", "readings_table"]
 
 #: (label, option overrides, tissue overrides) of the readings compared in the docs.
 READINGS: tuple[tuple[str, dict, dict], ...] = (
@@ -68,3 +69,38 @@ def basis_convergence(case, tissue, options, ns) -> list[tuple[int, float]]:
     """(N, passive tip deflection m) for the n_element basis, plus N = 2 (two-piece)."""
     return [(n, passive_column([case], tissue, dataclasses.replace(
         options, basis="n_element", n_elements=n))[0]) for n in ns]
+
+
+def increment_scan(cases, tissue: Tissue, options: ModelOptions, targets: Sequence[float],
+                   steps: Iterable[int]) -> list[dict]:
+    """Passive column against ``targets`` (m) for n equal steps to options.depth, n in steps.
+
+    Rows: {"steps", "increment" m, "column" [m], "residuals_pct" [(model − target)/target·100],
+    "worst_pct" max |residual|}. With equal steps Δl = depth/n, so n is the scanned variable.
+    """
+    rows = []
+    for n in steps:
+        inc = options.depth / n
+        col = passive_column(cases, tissue, dataclasses.replace(options, increment=inc))
+        res = [(c - t) / t * 100 for c, t in zip(col, targets, strict=True)]
+        rows.append({"steps": n, "increment": inc, "column": col, "residuals_pct": res,
+                     "worst_pct": max(abs(r) for r in res)})
+    return rows
+
+
+def crossing_increments(rows: Sequence[dict]) -> list[float | None]:
+    """Per case, the increment (m) at which the scanned column crosses its target.
+
+    Linear interpolation of the residual in Δl between the two neighbouring scan rows where
+    it changes sign (the first such pair in the order of ``rows``); None if it never does.
+    """
+    out = []
+    for k in range(len(rows[0]["column"])):
+        hit = None
+        for a, b in pairwise(rows):
+            ra, rb = a["residuals_pct"][k], b["residuals_pct"][k]
+            if ra == 0 or ra * rb < 0:
+                hit = a["increment"] + (b["increment"] - a["increment"]) * ra / (ra - rb)
+                break
+        out.append(hit)
+    return out
