@@ -6,6 +6,7 @@
 #   CONFIG=configs/x.toml make  another study into results/<name>/
 #   make bench                  FE and needle-model benchmarks
 #   make tissue                 tissue characterisation on the synthetic records
+#   make design                 example: the actuator force for a 50 mm tip deflection
 #
 # Every output is a real file target; stage stamps (build/<config>/*.json) change
 # only when the config values a stage depends on change, so a config edit rebuilds
@@ -34,10 +35,10 @@ export MKL_NUM_THREADS := 1
 export MPLBACKEND := Agg
 export PYTHONHASHSEED := 0
 
-.PHONY: reproduce all test smoke lint bench bench-fem bench-needle tissue clean distclean venv help
+.PHONY: reproduce all test smoke lint bench bench-fem bench-needle tissue design clean distclean venv help
 
 help:
-	@sed -n '2,10p' Makefile
+	@sed -n '2,11p' Makefile
 
 venv: $(INSTALLED)
 
@@ -74,6 +75,11 @@ $(TISSUE_OUT)/tissue-check.json: configs/paper.toml $(TISSUE_CODE) | $(INSTALLED
 $(TISSUE_OUT)/recovery.csv: configs/paper.toml $(TISSUE_CODE) | $(INSTALLED)
 	$(RUN) tissue recovery --config configs/paper.toml --seeds 100 --out $@
 
+# The design tool (pipeline/design.py): change DESIGN_ARGS for another request.
+DESIGN_ARGS ?= actuator --diameter-mm 0.38 --target-tip-mm 50 --distance-from-tip-mm 10
+design: $(INSTALLED)
+	$(RUN) design $(DESIGN_ARGS) --config $(CONFIG)
+
 clean:
 	rm -rf build results meshes
 
@@ -82,7 +88,7 @@ distclean: clean
 
 # ------------------------------------------------------------ the study ---
 # Goals that need the study graph read the config (through targets.mk).
-STUDY_GOALS := $(filter-out test lint smoke bench bench-fem bench-needle tissue clean distclean venv help,$(or $(MAKECMDGOALS),reproduce))
+STUDY_GOALS := $(filter-out test lint smoke bench bench-fem bench-needle tissue design clean distclean venv help,$(or $(MAKECMDGOALS),reproduce))
 
 ifneq ($(STUDY_GOALS),)
 TARGETS_MK := build/$(STEM)/targets.mk

@@ -54,6 +54,9 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser(
         "tissue", help="tissue characterisation tools (see `tissue --help`)", add_help=False
     )
+    sub.add_parser(
+        "design", help="actuation for a target deflection (see `design --help`)", add_help=False
+    )
     return p
 
 
@@ -128,6 +131,10 @@ def main(argv: list[str] | None = None) -> int:
         from pipeline.tissue_cli import main as tissue_main
 
         return tissue_main(argv[1:])
+    if argv[:1] == ["design"]:
+        from pipeline.design import main as design_main
+
+        return design_main(argv[1:])
     args = _parser().parse_args(argv)
     try:
         _run(args)

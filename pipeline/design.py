@@ -1,0 +1,283 @@
+"""Design tool: the actuation that gives a target tip deflection (the use the paper ends on, §4).
+
+``python -m pipeline design actuator --config FILE --diameter-mm D --target-tip-mm T``
+with ``--distance-from-tip-mm X`` (find the force) or ``--force-mN F`` (find the distance).
+The actuator is one point load normal to the needle at a fixed distance behind the tip for
+the whole insertion, as in the paper's Fig. 10; ``--toward bevel`` (default) pushes the
+needle the way the bevel does, ``--toward magnet`` the other way. Deflections are, as in
+Table 1 and Fig. 10, tip deflections at the config's final depth measured in the bevel
+direction (positive: on the bevel side).
+
+The unknown is found by sampling it on its bounds (the response need not be monotonic: a
+load far behind the tip barely moves it, and the tip slope makes the response nonlinear),
+then ``scipy.optimize.brentq`` on the first sampled bracket. A target outside the sampled
+range, or one that falls on a jump of the response, is a one-line :class:`DesignError`
+giving the reachable range; nothing is written then.
+
+Writes ``<results>/design/<stem>.json`` (the printed object) and ``<stem>.png`` (+ PDF):
+the designed shape against the passive one. SI units inside; the JSON is in mm and mN.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.optimize import brentq
+
+import needle
+from pipeline import paths
+from pipeline.io import write_json
+from pipeline.plotting import SINGLE, save, subplots
+
+__all__ = ["DesignError", "Solve1D", "design_actuator", "solve_target", "write_design"]
+
+#: Sample points on the bounds before the root-find (both end points included).
+SAMPLES = 9
+#: A found design must reach its target to this much (m); otherwise the target sits on a jump.
+TIP_TOL = 1e-5
+
+
+class DesignError(ValueError):
+    """A bad design request, or a target the bounds cannot reach (one line)."""
+
+
+@dataclass(frozen=True)
+class Solve1D:
+    """Result of :func:`solve_target`: the variable, the value it reaches, and the cost."""
+
+    x: float
+    achieved: float
+    evaluations: int
+
+
+def solve_target(tip: Callable[[float], float], target: float, bounds: tuple[float, float],
+                 what: str, unit: tuple[str, float], samples: int = SAMPLES,
+                 xtol: float = 1e-9) -> Solve1D:
+    """Find x in ``bounds`` with tip(x) = target (m).
+
+    tip : x -> tip deflection (m); bounds : (lo, hi) in x's SI unit; what : the variable's
+    name for messages; unit : (name, factor to SI) for messages. Samples ``samples`` points,
+    takes the first bracket, refines with brentq. Raises DesignError with the sampled
+    reachable range if no sample pair brackets the target, or if the root is a jump.
+    """
+    name, scale = unit
+    lo, hi = bounds
+    xs = np.linspace(lo, hi, samples)
+    ys = []
+    count = 0
+    for x in xs:
+        y = tip(float(x))
+        count += 1
+        ys.append(y - target)
+        if y == target:
+            return Solve1D(float(x), y, count)
+        if len(ys) > 1 and ys[-2] * ys[-1] < 0:
+            break
+    else:
+        vals = np.array(ys) + target
+        raise DesignError(
+            f"target_tip_mm = {target * 1e3:g}: not reachable with {what} in "
+            f"[{lo / scale:g}, {hi / scale:g}] {name}; reachable (sampled at {samples} points) "
+            f"{vals.min() * 1e3:.4g} to {vals.max() * 1e3:.4g} mm")
+    a, b = float(xs[len(ys) - 2]), float(xs[len(ys) - 1])
+    calls = [0]
+
+    def f(x):
+        calls[0] += 1
+        return tip(x) - target
+
+    x, info = brentq(f, a, b, xtol=xtol, rtol=4 * np.finfo(float).eps, full_output=True,
+                     disp=False)
+    achieved = f(x) + target
+    count += calls[0]
+    if not info.converged or abs(achieved - target) > TIP_TOL:
+        raise DesignError(
+            f"target_tip_mm = {target * 1e3:g}: the response jumps across it between {what} = "
+            f"{a / scale:g} and {b / scale:g} {name} (reached {achieved * 1e3:.4g} mm at "
+            f"{x / scale:.6g} {name}); no {what} in the bounds gives it")
+    return Solve1D(float(x), float(achieved), count)
+
+
+def _case(cfg, diameter: float):
+    if not (math.isfinite(diameter) and diameter > 0):
+        raise DesignError(f"diameter_mm = {diameter * 1e3:g}: must be > 0 mm")
+    try:
+        return cfg.case(diameter)
+    except KeyError:
+        have = ", ".join(f"{c.diameter * 1e3:g}" for c in cfg.cases)
+        raise DesignError(
+            f"diameter_mm = {diameter * 1e3:g}: not a case of config {cfg.name!r} (one of {have})"
+        ) from None
+
+
+def _bounds(bounds, default, name: str, unit: str, scale: float) -> tuple[float, float]:
+    lo, hi = default if bounds is None else bounds
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise DesignError(f"bounds: must be finite {unit}")
+    if lo >= hi:
+        raise DesignError(f"bounds = [{lo / scale:g}, {hi / scale:g}] {unit}: lower bound must be "
+                          f"below the upper one")
+    if lo < 0:
+        raise DesignError(f"bounds = [{lo / scale:g}, {hi / scale:g}] {unit}: {name} must be >= 0")
+    return lo, hi
+
+
+def design_actuator(cfg, diameter: float, target: float, *, distance: float | None = None,
+                    force: float | None = None, toward: str = "bevel",
+                    bounds: tuple[float, float] | None = None) -> dict[str, Any]:
+    """Force (given distance) or distance (given force) giving tip deflection ``target``.
+
+    diameter, target, distance : m; force : N, a magnitude ≥ 0 in the ``toward`` direction;
+    bounds : on the unknown (N or m; defaults [0, 100 mN] and [0, depth]). target is the
+    tip deflection at options.depth in the bevel direction (m). Returns the design record
+    (mm, mN) with the passive and designed :class:`needle.InsertionResult` under "_runs".
+    """
+    if (distance is None) == (force is None):
+        raise DesignError("give exactly one of --distance-from-tip-mm (find the force) and "
+                          "--force-mN (find the distance)")
+    if toward not in ("bevel", "magnet"):
+        raise DesignError(f"toward = {toward!r}: must be 'bevel' or 'magnet'")
+    if not math.isfinite(target):
+        raise DesignError(f"target_tip_mm = {target * 1e3:g}: must be a finite number")
+    case = _case(cfg, diameter)
+    options = cfg.model
+    s = options.bevel_sign
+    sign = s if toward == "bevel" else -s  # +y sign of a load in the requested direction
+    depth = options.depth
+
+    def run(f: float, x: float) -> needle.InsertionResult:
+        act = needle.PointLoads((sign * f,), (x,))
+        return needle.simulate(case.diameter, case.insertion_force, cfg.tissue, options,
+                               actuation=act, bevel_sign=s)
+
+    if distance is not None:
+        if not (math.isfinite(distance) and 0 <= distance <= depth):
+            raise DesignError(f"distance_from_tip_mm = {distance * 1e3:g}: must lie in "
+                              f"[0, {depth * 1e3:g}] mm (the insertion depth)")
+        lo, hi = _bounds(bounds, (0.0, 0.1), "force_mN", "mN", 1e-3)
+        sol = solve_target(lambda f: float(run(f, distance).tip_deflection[-1] * s), target,
+                           (lo, hi), "force_mN", ("mN", 1e-3))
+        force_found, dist_found = sol.x, distance
+    else:
+        if not (math.isfinite(force) and force >= 0):
+            raise DesignError(f"force_mN = {force * 1e3:g}: must be >= 0 mN (give the direction "
+                              f"with --toward)")
+        lo, hi = _bounds(bounds, (0.0, depth), "distance_from_tip_mm", "mm", 1e-3)
+        if hi > depth * (1 + 1e-12):
+            raise DesignError(f"bounds = [{lo * 1e3:g}, {hi * 1e3:g}] mm: distance_from_tip_mm "
+                              f"must not exceed the insertion depth {depth * 1e3:g} mm")
+        sol = solve_target(lambda x: float(run(force, x).tip_deflection[-1] * s), target,
+                           (lo, hi), "distance_from_tip_mm", ("mm", 1e-3))
+        force_found, dist_found = force, sol.x
+    designed = run(force_found, dist_found)
+    passive = needle.simulate(case.diameter, case.insertion_force, cfg.tissue, options,
+                              bevel_sign=s)
+    return {
+        "config": cfg.name,
+        "diameter_mm": case.diameter * 1e3,
+        "toward": toward,
+        "force_mN": force_found * 1e3,
+        "distance_from_tip_mm": dist_found * 1e3,
+        "target_tip_mm": target * 1e3,
+        "achieved_tip_mm": float(designed.tip_deflection[-1] * s) * 1e3,
+        "passive_tip_mm": float(passive.tip_deflection[-1] * s) * 1e3,
+        "evaluations": sol.evaluations + 2,
+        "_stem": (f"actuator_{paths.diameter_tag(case.diameter)}_tip{target * 1e3:g}mm_"
+                  + (f"at{distance * 1e3:g}mm" if distance is not None else f"{force * 1e3:g}mN")
+                  + f"_{toward}"),
+        "_bevel_sign": s,
+        "_load_x": (max(depth - dist_found, 0.0),),
+        "_runs": {"passive": passive, "designed": designed},
+    }
+
+
+def write_design(record: dict, out_dir: Path, label: str) -> tuple[Path, Path]:
+    """Write ``<stem>.json`` (the public record) and ``<stem>.png`` (+ PDF) in ``out_dir``.
+
+    record : from a design function (its "_stem", "_bevel_sign" and "_runs" entries are
+    internal); label : legend text of the designed shape. Returns (json path, png path).
+    """
+    out_dir = Path(out_dir)
+    runs = record["_runs"]
+    fig, ax = subplots(width=SINGLE, aspect=0.6)
+    for key, text, ls in (("passive", "passive", "--"), ("designed", label, "-")):
+        x, v = runs[key].sample(151)
+        ax.plot(x * 1e3, v * 1e3, ls, label=text)
+    ax.plot([x[-1] * 1e3], [record["_bevel_sign"] * record["target_tip_mm"]], "o", mfc="none",
+            color="k", label="target")
+    for xl in record.get("_load_x", ()):
+        ax.plot([xl * 1e3], [float(runs["designed"].shape(np.array([xl]))[0]) * 1e3], "v",
+                color="C1", label="actuator load")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("v (mm, +y toward magnet)")
+    ax.set_title(f"{record['diameter_mm']:.2f} mm needle, config {record['config']}")
+    ax.legend(loc="best")
+    png = out_dir / f"{record['_stem']}.png"
+    js = out_dir / f"{record['_stem']}.json"
+    save(fig, png)
+    write_json(js, public(record))
+    return js, png
+
+
+def public(record: dict) -> dict:
+    """The record as printed and written (no internal runs)."""
+    return {k: v for k, v in record.items() if not k.startswith("_")}
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m pipeline design",
+                                description=__doc__.splitlines()[0])
+    tools = p.add_subparsers(dest="tool", required=True)
+    a = tools.add_parser("actuator", help="force or distance of one actuator load (Fig. 10)")
+    a.add_argument("--config", type=Path, default=paths.DEFAULT_CONFIG, help="study config (TOML)")
+    a.add_argument("--diameter-mm", type=float, required=True)
+    a.add_argument("--target-tip-mm", type=float, required=True,
+                   help="tip deflection at the final depth, bevel direction positive")
+    a.add_argument("--distance-from-tip-mm", type=float, help="given: find the force")
+    a.add_argument("--force-mN", type=float, help="given (magnitude): find the distance")
+    a.add_argument("--toward", choices=("bevel", "magnet"), default="bevel",
+                   help="direction of the load (default: bevel, as in Fig. 10)")
+    a.add_argument("--bounds", type=float, nargs=2, metavar=("LO", "HI"),
+                   help="bounds of the unknown (mN or mm; default 0 100 mN or 0 to the depth)")
+    a.add_argument("--out", type=Path, help="output folder (default results/<config>/design)")
+    return p
+
+
+def run(cfg, args: argparse.Namespace) -> dict:
+    """Run one design tool: compute, then write the JSON object and its figure, then print it."""
+    mm = 1e-3  # mm -> m and mN -> N alike
+    bounds = None if args.bounds is None else (args.bounds[0] * mm, args.bounds[1] * mm)
+    if args.tool == "actuator":
+        record = design_actuator(
+            cfg, args.diameter_mm * mm, args.target_tip_mm * mm,
+            distance=None if args.distance_from_tip_mm is None else args.distance_from_tip_mm * mm,
+            force=None if args.force_mN is None else args.force_mN * mm,
+            toward=args.toward, bounds=bounds)
+        label = (f"{record['force_mN']:.3g} mN toward the {record['toward']}, "
+                 f"{record['distance_from_tip_mm']:.3g} mm from the tip")
+    out = args.out or paths.results_dir(cfg.name) / "design"
+    write_design(record, out, label)
+    print(json.dumps(public(record), sort_keys=True))
+    return record
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m pipeline design ...``: a bad request or an unreachable target is a one-line
+    message on stderr and exit code 2, with nothing written."""
+    from pipeline.config import load_config
+
+    args = _parser().parse_args(argv)
+    try:
+        run(load_config(args.config), args)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
