@@ -37,7 +37,8 @@ from pipeline import paths
 from pipeline.io import write_json
 from pipeline.plotting import SINGLE, save, subplots
 
-__all__ = ["DesignError", "Solve1D", "design_actuator", "solve_target", "write_design"]
+__all__ = ["DesignError", "Solve1D", "design_actuator", "design_magnet", "fit_loads",
+           "placed_magnets", "reduce_results", "solve_target", "write_design"]
 
 #: Sample points on the bounds before the root-find (both end points included).
 SAMPLES = 9
@@ -232,6 +233,118 @@ def public(record: dict) -> dict:
     return {k: v for k, v in record.items() if not k.startswith("_")}
 
 
+# ------------------------------------------------------------ magnet placement ---
+
+
+def reduce_results(cfg, results) -> tuple[list, float | None]:
+    """Point loads and switch depth (m) of one diameter from in-memory ``fem.study.DepthResult``s
+    (the same reduction as ``python -m pipeline loads`` applies to the load files)."""
+    from pipeline.reduce import reduce_sweep
+
+    samples = []
+    for res in results:
+        s, ds, cols = res.table()
+        samples.append((res.depth, s, cols["q_N_per_m"], ds))
+    return reduce_sweep(samples, cfg.loads.stage_moment_tol, cfg.loads.end_zone)
+
+
+def fit_loads(cfg, case, loads) -> needle.FitLoads:
+    """The needle model's actuation from point loads: fitted as ``python -m pipeline fits``
+    does and read back through :func:`needle.load_fits` (one validation path)."""
+    import tempfile
+
+    from pipeline.fits import LOADS_COLUMNS, fit_diameter, fits_document, loads_rows
+
+    rows = [dict(zip(LOADS_COLUMNS, r, strict=True)) for r in loads_rows(loads)]
+    entry = fit_diameter(rows, round(case.diameter * 1e3, 6), cfg.loads)
+    with tempfile.TemporaryDirectory(prefix="design-fits-") as tmp:
+        path = Path(tmp) / "fits.json"
+        write_json(path, fits_document([entry]))
+        return needle.load_fits(path, case.diameter)
+
+
+def _wire_results(cfg, case, magnets):
+    """Wire-solver loads of one case on the config's FE needle (the measured arc)."""
+    from fem import check_layout, wire
+    from pipeline.fem_stage import needle_arc
+
+    arc = needle_arc(cfg, case)
+    check_layout(tuple(magnets), arc)
+    return wire.sweep(tuple(magnets), arc, cfg.fem)
+
+
+def placed_magnets(cfg, vary: str, value: float) -> tuple:
+    """The config's magnets with the first one moved: its near face (lowest y) to y = value
+    (``offset_mm``) or its near edge (lowest x) to x = value (``x_mm``); value in m."""
+    first = cfg.magnets[0]
+    lo, _ = first.bounding_box()
+    if vary == "offset_mm":
+        delta = (0.0, value - float(lo[1]), 0.0)
+    elif vary == "x_mm":
+        delta = (value - float(lo[0]), 0.0, 0.0)
+    else:
+        raise DesignError(f"vary = {vary!r}: must be 'offset_mm' or 'x_mm'")
+    return (first.moved(delta), *cfg.magnets[1:])
+
+
+def design_magnet(cfg, diameter: float, target: float, vary: str,
+                  bounds: tuple[float, float], samples: int = 7) -> dict[str, Any]:
+    """The placement of the first magnet (``vary`` in bounds, m) giving active tip ``target``.
+
+    Each evaluation solves the magnet loads with the thin-wire solver on the config's FE
+    needle (the arc through the measured active deflection: the *measured-arc* mode; the
+    needle shape is not updated from the model), reduces and fits them as the pipeline
+    does, and runs the active insertion. target: m, bevel direction positive.
+    """
+    if vary not in ("offset_mm", "x_mm"):
+        raise DesignError(f"vary = {vary!r}: must be 'offset_mm' or 'x_mm'")
+    if not math.isfinite(target):
+        raise DesignError(f"target_tip_mm = {target * 1e3:g}: must be a finite number")
+    case = _case(cfg, diameter)
+    if not (math.isfinite(bounds[0]) and math.isfinite(bounds[1])):
+        raise DesignError("bounds: must be finite mm")
+    if bounds[0] >= bounds[1]:
+        raise DesignError(f"bounds = [{bounds[0] * 1e3:g}, {bounds[1] * 1e3:g}] mm: lower bound "
+                          f"must be below the upper one")
+    options = cfg.model
+    s = options.bevel_sign
+    runs: dict[float, Any] = {}
+
+    def tip(value: float) -> float:
+        magnets = placed_magnets(cfg, vary, value)
+        try:
+            loads, switch = reduce_results(cfg, _wire_results(cfg, case, magnets))
+        except ValueError as exc:
+            raise DesignError(f"{vary} = {value * 1e3:g}: {exc}") from None
+        act = fit_loads(cfg, case, loads)
+        res = needle.simulate(case.diameter, case.insertion_force, cfg.tissue, options,
+                              actuation=act, bevel_sign=s)
+        runs[value] = (res, switch)
+        return float(res.tip_deflection[-1] * s)
+
+    sol = solve_target(tip, target, bounds, vary, ("mm", 1e-3), samples=samples, xtol=1e-6)
+    designed, switch = runs[sol.x]
+    passive = needle.simulate(case.diameter, case.insertion_force, cfg.tissue, options,
+                              bevel_sign=s)
+    return {
+        "config": cfg.name,
+        "diameter_mm": case.diameter * 1e3,
+        "vary": vary,
+        vary: sol.x * 1e3,
+        "bounds_mm": [bounds[0] * 1e3, bounds[1] * 1e3],
+        "target_tip_mm": target * 1e3,
+        "achieved_tip_mm": sol.achieved * 1e3,
+        "passive_tip_mm": float(passive.tip_deflection[-1] * s) * 1e3,
+        "switch_depth_mm": None if switch is None else switch * 1e3,
+        "evaluations": sol.evaluations + 1,
+        "solver": "wire",
+        "coupling": "measured_arc",
+        "_stem": f"magnet_{paths.diameter_tag(case.diameter)}_tip{target * 1e3:g}mm_{vary}",
+        "_bevel_sign": s,
+        "_runs": {"passive": passive, "designed": designed},
+    }
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m pipeline design",
                                 description=__doc__.splitlines()[0])
@@ -248,6 +361,16 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--bounds", type=float, nargs=2, metavar=("LO", "HI"),
                    help="bounds of the unknown (mN or mm; default 0 100 mN or 0 to the depth)")
     a.add_argument("--out", type=Path, help="output folder (default results/<config>/design)")
+    m = tools.add_parser("magnet", help="placement of the (first) magnet, wire solver")
+    m.add_argument("--config", type=Path, default=paths.DEFAULT_CONFIG, help="study config (TOML)")
+    m.add_argument("--diameter-mm", type=float, required=True)
+    m.add_argument("--target-tip-mm", type=float, required=True,
+                   help="active tip deflection at the final depth, bevel direction positive")
+    m.add_argument("--vary", choices=("offset_mm", "x_mm"), required=True,
+                   help="near-face distance from the needle line, or near-edge x")
+    m.add_argument("--bounds", type=float, nargs=2, metavar=("LO", "HI"), required=True,
+                   help="bounds of the varied coordinate (mm)")
+    m.add_argument("--out", type=Path, help="output folder (default results/<config>/design)")
     return p
 
 
@@ -263,6 +386,10 @@ def run(cfg, args: argparse.Namespace) -> dict:
             toward=args.toward, bounds=bounds)
         label = (f"{record['force_mN']:.3g} mN toward the {record['toward']}, "
                  f"{record['distance_from_tip_mm']:.3g} mm from the tip")
+    else:
+        record = design_magnet(cfg, args.diameter_mm * mm, args.target_tip_mm * mm, args.vary,
+                               bounds)
+        label = f"active, magnet {args.vary.removesuffix('_mm')} = {record[args.vary]:.4g} mm"
     out = args.out or paths.results_dir(cfg.name) / "design"
     write_design(record, out, label)
     print(json.dumps(public(record), sort_keys=True))
