@@ -265,8 +265,14 @@ def fit_loads(cfg, case, loads) -> needle.FitLoads:
 
 def _wire_results(cfg, case, magnets):
     """Wire-solver loads of one case on the config's FE needle (the measured arc)."""
-    from fem import check_layout, wire
+    from fem import check_layout
     from pipeline.fem_stage import needle_arc
+
+    try:
+        from fem import wire
+    except ImportError:
+        raise DesignError("design magnet: needs the thin-wire solver (fem.wire), which this "
+                          "build does not have") from None
 
     arc = needle_arc(cfg, case)
     check_layout(tuple(magnets), arc)
