@@ -320,6 +320,8 @@ def design_magnet(cfg, diameter: float, target: float, vary: str,
         magnets = placed_magnets(cfg, vary, value)
         try:
             loads, switch = reduce_results(cfg, _wire_results(cfg, case, magnets))
+        except DesignError:
+            raise
         except ValueError as exc:
             raise DesignError(f"{vary} = {value * 1e3:g}: {exc}") from None
         act = fit_loads(cfg, case, loads)
