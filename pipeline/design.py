@@ -38,12 +38,15 @@ from pipeline.io import write_json
 from pipeline.plotting import SINGLE, save, subplots
 
 __all__ = ["DesignError", "Solve1D", "design_actuator", "design_magnet", "fit_loads",
-           "placed_magnets", "reduce_results", "solve_target", "write_design"]
+           "placed_magnets", "reduce_results", "solve_target", "wire_point_loads",
+           "write_design"]
 
 #: Sample points on the bounds before the root-find (both end points included).
 SAMPLES = 9
 #: A found design must reach its target to this much (m); otherwise the target sits on a jump.
 TIP_TOL = 1e-5
+#: The same for a magnet placement, whose root-find stops at a coarser xtol (m).
+MAGNET_TIP_TOL = 5e-5
 
 
 class DesignError(ValueError):
@@ -61,13 +64,15 @@ class Solve1D:
 
 def solve_target(tip: Callable[[float], float], target: float, bounds: tuple[float, float],
                  what: str, unit: tuple[str, float], samples: int = SAMPLES,
-                 xtol: float = 1e-9) -> Solve1D:
+                 xtol: float = 1e-9, tip_tol: float = TIP_TOL) -> Solve1D:
     """Find x in ``bounds`` with tip(x) = target (m).
 
     tip : x -> tip deflection (m); bounds : (lo, hi) in x's SI unit; what : the variable's
-    name for messages; unit : (name, factor to SI) for messages. Samples ``samples`` points,
-    takes the first bracket, refines with brentq. Raises DesignError with the sampled
-    reachable range if no sample pair brackets the target, or if the root is a jump.
+    name for messages; unit : (name, factor to SI) for messages; xtol : tolerance on x;
+    tip_tol : m, how close the root must bring the tip to the target (farther: a jump).
+    Samples ``samples`` points, takes the first bracket, refines with brentq. Raises
+    DesignError with the sampled reachable range if no sample pair brackets the target, or
+    if the root is a jump.
     """
     name, scale = unit
     lo, hi = bounds
@@ -99,7 +104,7 @@ def solve_target(tip: Callable[[float], float], target: float, bounds: tuple[flo
                      disp=False)
     achieved = f(x) + target
     count += calls[0]
-    if not info.converged or abs(achieved - target) > TIP_TOL:
+    if not info.converged or abs(achieved - target) > tip_tol:
         raise DesignError(
             f"target_tip_mm = {target * 1e3:g}: the response jumps across it between {what} = "
             f"{a / scale:g} and {b / scale:g} {name} (reached {achieved * 1e3:.4g} mm at "
@@ -263,8 +268,9 @@ def fit_loads(cfg, case, loads) -> needle.FitLoads:
         return needle.load_fits(path, case.diameter)
 
 
-def _wire_results(cfg, case, magnets):
-    """Wire-solver loads of one case on the config's FE needle (the measured arc)."""
+def wire_point_loads(cfg, case, magnets) -> tuple[list, float | None]:
+    """Point loads and switch depth (m) of one case for ``magnets``, from the thin-wire
+    solver on the config's FE needle (the arc through the measured active deflection)."""
     from fem import check_layout
     from pipeline.fem_stage import needle_arc
 
@@ -273,10 +279,9 @@ def _wire_results(cfg, case, magnets):
     except ImportError:
         raise DesignError("design magnet: needs the thin-wire solver (fem.wire), which this "
                           "build does not have") from None
-
     arc = needle_arc(cfg, case)
     check_layout(tuple(magnets), arc)
-    return wire.sweep(tuple(magnets), arc, cfg.fem)
+    return reduce_results(cfg, wire.sweep(tuple(magnets), arc, cfg.fem))
 
 
 def placed_magnets(cfg, vary: str, value: float) -> tuple:
@@ -294,13 +299,15 @@ def placed_magnets(cfg, vary: str, value: float) -> tuple:
 
 
 def design_magnet(cfg, diameter: float, target: float, vary: str,
-                  bounds: tuple[float, float], samples: int = 7) -> dict[str, Any]:
+                  bounds: tuple[float, float], samples: int = 7,
+                  xtol: float = 1e-5) -> dict[str, Any]:
     """The placement of the first magnet (``vary`` in bounds, m) giving active tip ``target``.
 
     Each evaluation solves the magnet loads with the thin-wire solver on the config's FE
     needle (the arc through the measured active deflection: the *measured-arc* mode; the
     needle shape is not updated from the model), reduces and fits them as the pipeline
-    does, and runs the active insertion. target: m, bevel direction positive.
+    does, and runs the active insertion. target: m, bevel direction positive; samples: points
+    sampled on the bounds before the root-find; xtol: m, the placement's tolerance.
     """
     if vary not in ("offset_mm", "x_mm"):
         raise DesignError(f"vary = {vary!r}: must be 'offset_mm' or 'x_mm'")
@@ -319,7 +326,7 @@ def design_magnet(cfg, diameter: float, target: float, vary: str,
     def tip(value: float) -> float:
         magnets = placed_magnets(cfg, vary, value)
         try:
-            loads, switch = reduce_results(cfg, _wire_results(cfg, case, magnets))
+            loads, switch = wire_point_loads(cfg, case, magnets)
         except DesignError:
             raise
         except ValueError as exc:
@@ -330,7 +337,8 @@ def design_magnet(cfg, diameter: float, target: float, vary: str,
         runs[value] = (res, switch)
         return float(res.tip_deflection[-1] * s)
 
-    sol = solve_target(tip, target, bounds, vary, ("mm", 1e-3), samples=samples, xtol=1e-6)
+    sol = solve_target(tip, target, bounds, vary, ("mm", 1e-3), samples=samples, xtol=xtol,
+                       tip_tol=MAGNET_TIP_TOL)
     designed, switch = runs[sol.x]
     passive = needle.simulate(case.diameter, case.insertion_force, cfg.tissue, options,
                               bevel_sign=s)

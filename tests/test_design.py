@@ -89,3 +89,51 @@ def test_cli_prints_and_writes_the_design(tmp_path, capsys):
     written = json.loads((out / [f for f in files if f.endswith(".json")][0]).read_text())
     assert written == printed
     assert abs(printed["achieved_tip_mm"] - 50.0) < 0.1
+
+
+# ------------------------------------------------------------- magnet placement ---
+SMOKE = load_config(DEFAULT_CONFIG.parent / "smoke.toml")
+#: Two solved depths, a coarse magnet source and coarse numerics: each placement costs one
+#: short wire sweep.
+SMOKE = dataclasses.replace(SMOKE, sweep=dataclasses.replace(SMOKE.sweep, depths=(0.075, 0.15)),
+                            fem=dataclasses.replace(SMOKE.fem, source_cells=(2, 1, 2)))
+
+
+def _active_tip(cfg, vary, value):
+    case = cfg.cases[0]
+    loads, _ = design.wire_point_loads(cfg, case, design.placed_magnets(cfg, vary, value))
+    res = needle.simulate(case.diameter, case.insertion_force, cfg.tissue, cfg.model,
+                          actuation=design.fit_loads(cfg, case, loads))
+    return float(res.tip_deflection[-1] * cfg.model.bevel_sign)
+
+
+def test_found_magnet_offset_reaches_the_target():
+    rec = design.design_magnet(SMOKE, D, 30e-3, "offset_mm", (25e-3, 60e-3), samples=3,
+                               xtol=2e-4)
+    assert 25 <= rec["offset_mm"] <= 60 and rec["coupling"] == "measured_arc"
+    got = _active_tip(SMOKE, "offset_mm", rec["offset_mm"] * 1e-3)
+    assert got * 1e3 == pytest.approx(30.0, abs=0.1)
+    # the magnet really moved: its near face is where the design says
+    lo, _ = design.placed_magnets(SMOKE, "offset_mm", rec["offset_mm"] * 1e-3)[0].bounding_box()
+    assert lo[1] * 1e3 == pytest.approx(rec["offset_mm"], abs=1e-9)
+
+
+def test_unreachable_magnet_target_reports_the_range():
+    with pytest.raises(design.DesignError, match=r"not reachable with offset_mm in \[40, 60\]"):
+        design.design_magnet(SMOKE, D, 0.0, "offset_mm", (40e-3, 60e-3), samples=2)
+
+
+MAG = ["magnet", "--config", str(DEFAULT_CONFIG), "--target-tip-mm", "20", "--vary", "x_mm"]
+
+
+@pytest.mark.parametrize("extra, match", [
+    (["--diameter-mm", "0.38", "--bounds", "30", "10"], "lower bound must be below"),
+    (["--diameter-mm", "-0.38", "--bounds", "10", "30"], "diameter_mm = -0.38: must be > 0"),
+    (["--diameter-mm", "0.5", "--bounds", "10", "30"], "diameter_mm = 0.5: not a case"),
+])
+def test_bad_magnet_requests_are_one_line_errors(tmp_path, capsys, extra, match):
+    out = tmp_path / "design"
+    assert design.main(MAG + extra + ["--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: ") and "\n" not in err and match in err
+    assert not out.exists()
