@@ -1,7 +1,9 @@
-"""Benchmark of the design tool: wall time of `design actuator` (both modes), best of 3.
+"""Benchmark of the design tool: `design actuator` (both modes, best of 3) and one
+`design magnet` placement on the wire solver (once; ``--no-magnet`` skips it).
 
-Target: ≤ 2 s per design on this machine (issue 13). Run from the repository root:
-``python bench/bench_design.py``.
+Targets (issue 13): ≤ 2 s per actuator design, ≤ 2 minutes per magnet placement. Wall and
+CPU times are printed: on a shared machine the CPU time is the one to compare. Run from the
+repository root: ``python bench/bench_design.py``.
 """
 
 from __future__ import annotations
@@ -24,16 +26,25 @@ CASES = (
 )
 
 
-def main() -> int:
+def main(argv=None) -> int:
+    skip_magnet = "--no-magnet" in (sys.argv[1:] if argv is None else argv)
     cfg = load_config(DEFAULT_CONFIG)
     for label, kw, target in CASES:
-        best = float("inf")
+        best, cpu = float("inf"), float("inf")
         for _ in range(3):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             rec = design.design_actuator(cfg, 0.38e-3, target, **kw)
             best = min(best, time.perf_counter() - t0)
-        print(f"{label}: {best:.2f} s ({rec['evaluations']} model runs; force "
-              f"{rec['force_mN']:.3f} mN at {rec['distance_from_tip_mm']:.3f} mm, tip "
+            cpu = min(cpu, time.process_time() - c0)
+        print(f"{label}: {best:.2f} s wall, {cpu:.2f} s CPU ({rec['evaluations']} model runs; "
+              f"force {rec['force_mN']:.3f} mN at {rec['distance_from_tip_mm']:.3f} mm, tip "
+              f"{rec['achieved_tip_mm']:.3f} mm)")
+    if not skip_magnet:
+        t0, c0 = time.perf_counter(), time.process_time()
+        rec = design.design_magnet(cfg, 0.38e-3, 30e-3, "offset_mm", (25e-3, 60e-3))
+        print(f"magnet offset for a 30 mm active tip (0.38 mm, wire solver, measured arc): "
+              f"{time.perf_counter() - t0:.1f} s wall, {time.process_time() - c0:.1f} s CPU "
+              f"({rec['evaluations']} evaluations; offset {rec['offset_mm']:.3f} mm, tip "
               f"{rec['achieved_tip_mm']:.3f} mm)")
     return 0
 

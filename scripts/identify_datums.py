@@ -19,10 +19,17 @@ Nothing from the active experiments enters. The datums scanned (first magnet onl
     20 mm, to the centre 20 − a_x/2, to the far edge 20 − a_x);
   * offset datum: the y of the near face (14 mm to the face; 14 mm + a case wall to the case).
 
-Objective (written before the scan, see docs/results.md): per candidate, the number of
-features (b)–(e) that fail over the three diameters (12 checks, a count), then the distance
-of the 0.38 mm switch depth from 90 mm; candidates are ranked by (failures, |switch − 90|).
-Feature tests, on the wire solver's point loads at the sweep depths:
+Objective. The one number the description gives is the switch depth, for the 0.38 mm
+needle (Fig. 7); the rest is qualitative. Candidates are ranked by, in this order,
+
+  1. S = |switch depth of the 0.38 mm needle − 90 mm| (the sweep's 10 mm resolution);
+  2. n = the number of failed checks of (b), (c), (e) over the three diameters (9 checks);
+  3. the departure from the printed numbers, |x_edge − 20 mm| + |y_face − 14 mm|.
+
+(d) is reported but not scored: on a fixed arc the pull peak sits at a fixed point of the
+needle (where its axial field reverses), so no candidate of the measured-arc FE can move X1.
+Checks, on the point loads that the pipeline's own reduction (one switch) gives at the
+sweep depths with the wire solver:
 
   (b) F at the first depth < 0.7 · max stage-1 F, and the last two stage-1 depths within
       15 % of max F of each other (needs ≥ 3 stage-1 depths);
@@ -110,20 +117,23 @@ def features(loads) -> dict[str, bool | None]:
     return out
 
 
-SCORED = ("F_rises_then_flat", "F1_constant", "X1_toward_base", "F2_decreasing")
+SCORED = ("F_rises_then_flat", "F1_constant", "F2_decreasing")
+REPORTED = ("X1_toward_base",)
 
 
 def evaluate(cfg, magnets):
-    """(failures over the 3 diameters, switch depths m, failed feature labels)."""
+    """(scored failures over the diameters, switch depths m, failed feature labels; the
+    unscored (d) failures are listed too, in brackets)."""
     fails, switches, failed = 0, [], []
     for case in cfg.cases:
         loads, switch = design.wire_point_loads(cfg, case, magnets)
         switches.append(switch)
         feats = features(loads)
-        for k in SCORED:
+        for k in SCORED + REPORTED:
             if not feats[k]:
-                fails += 1
-                failed.append(f"{case.diameter * 1e3:.2f}:{k}")
+                fails += k in SCORED
+                tag = f"{case.diameter * 1e3:.2f}:{k}"
+                failed.append(tag if k in SCORED else f"({tag})")
     return fails, switches, failed
 
 
@@ -165,7 +175,8 @@ def main(argv=None) -> int:
 
     def key(r):
         sw = r[5]
-        return (r[4], abs(sw - SWITCH_TARGET * 1e3) if sw is not None else np.inf)
+        miss = abs(sw - SWITCH_TARGET * 1e3) if sw is not None else np.inf
+        return (miss, r[4], abs(r[2] - 20.0) + abs(r[3] - 14.0))
 
     rows.sort(key=key)
     print(f"{len(rows)} candidates in {time.perf_counter() - t_all:.0f} s; best 10:")
