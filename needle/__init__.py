@@ -6,13 +6,21 @@ gap of the text closed explicitly (docs/needle-model.md). SI units for all input
 
 from needle.calibrate import Calibration, CalibrationError, calibrate, force_for, passive_tip
 from needle.insertion import Actuation, InsertionResult, depth_grid, section, simulate
-from needle.loads import FitLoads, LoadsError, PointLoads, load_fits
+from needle.loads import (
+    DistributedLoads,
+    FitLoads,
+    LoadsError,
+    PointLoads,
+    fits_from_document,
+    load_fits,
+)
 from needle.params import ModelOptions, Tissue
 
 __all__ = [
     "Actuation",
     "Calibration",
     "CalibrationError",
+    "DistributedLoads",
     "FitLoads",
     "InsertionResult",
     "LoadsError",
@@ -21,6 +29,7 @@ __all__ = [
     "Tissue",
     "calibrate",
     "depth_grid",
+    "fits_from_document",
     "force_for",
     "load_fits",
     "passive_tip",
