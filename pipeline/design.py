@@ -21,6 +21,7 @@ the designed shape against the passive one. SI units inside; the JSON is in mm a
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -37,9 +38,9 @@ from pipeline import paths
 from pipeline.io import write_json
 from pipeline.plotting import SINGLE, save, subplots
 
-__all__ = ["DesignError", "Solve1D", "design_actuator", "design_magnet", "fit_loads",
-           "placed_magnets", "reduce_results", "solve_target", "wire_point_loads",
-           "write_design"]
+__all__ = ["DesignError", "Solve1D", "design_actuator", "design_magnet", "placed_magnets",
+           "reduce_results", "shared_source_solver", "solve_target", "wire_arc_results",
+           "wire_point_loads", "write_design"]
 
 #: Sample points on the bounds before the root-find (both end points included).
 SAMPLES = 9
@@ -253,35 +254,49 @@ def reduce_results(cfg, results) -> tuple[list, float | None]:
     return reduce_sweep(samples, cfg.loads.stage_moment_tol, cfg.loads.end_zone)
 
 
-def fit_loads(cfg, case, loads) -> needle.FitLoads:
-    """The needle model's actuation from point loads: fitted as ``python -m pipeline fits``
-    does and read back through :func:`needle.load_fits` (one validation path)."""
-    import tempfile
-
-    from pipeline.fits import LOADS_COLUMNS, fit_diameter, fits_document, loads_rows
-
-    rows = [dict(zip(LOADS_COLUMNS, r, strict=True)) for r in loads_rows(loads)]
-    entry = fit_diameter(rows, round(case.diameter * 1e3, 6), cfg.loads)
-    with tempfile.TemporaryDirectory(prefix="design-fits-") as tmp:
-        path = Path(tmp) / "fits.json"
-        write_json(path, fits_document([entry]))
-        return needle.load_fits(path, case.diameter)
-
-
-def wire_point_loads(cfg, case, magnets) -> tuple[list, float | None]:
-    """Point loads and switch depth (m) of one case for ``magnets``, from the thin-wire
-    solver on the config's FE needle (the arc through the measured active deflection)."""
-    from fem import check_layout
-    from pipeline.fem_stage import needle_arc
-
+def _wire():
     try:
         from fem import wire
     except ImportError:
         raise DesignError("design magnet: needs the thin-wire solver (fem.wire), which this "
                           "build does not have") from None
+    return wire
+
+
+def wire_arc_results(cfg, case, magnets) -> list:
+    """Thin-wire loads (``fem.study.DepthResult`` per sweep depth) of one case for
+    ``magnets`` on the config's FE needle (the arc through the measured active deflection),
+    one source table for all depths."""
+    from fem import check_layout
+    from pipeline.fem_stage import needle_arc
+
     arc = needle_arc(cfg, case)
     check_layout(tuple(magnets), arc)
-    return reduce_results(cfg, wire.sweep(tuple(magnets), arc, cfg.fem))
+    return _wire().sweep(tuple(magnets), arc, cfg.fem)
+
+
+def wire_point_loads(cfg, case, magnets) -> tuple[list, float | None]:
+    """Point loads and switch depth (m) of one case for ``magnets`` (:func:`wire_arc_results`
+    reduced as ``python -m pipeline loads`` does)."""
+    return reduce_results(cfg, wire_arc_results(cfg, case, magnets))
+
+
+def shared_source_solver(cfg, magnets):
+    """A coupling solver (centre line, depth) -> DepthResult on the thin wire that builds the
+    magnets' closed-form source once, not at every depth and iteration."""
+    from fem import needle_material
+    from fem.sources import magnet_source
+
+    wire = _wire()
+    magnets = tuple(magnets)
+    field = magnet_source(magnets, tuple(cfg.fem.source_cells))
+    material = needle_material(cfg.fem.bh_curve, cfg.fem.linear_mur)
+
+    def solve(line, depth):
+        state = wire.prepare(magnets, line, cfg.fem, material, field=field)
+        return wire.solve_depth(magnets, line, depth, cfg.fem, state=state)
+
+    return solve
 
 
 def placed_magnets(cfg, vary: str, value: float) -> tuple:
@@ -299,16 +314,24 @@ def placed_magnets(cfg, vary: str, value: float) -> tuple:
 
 
 def design_magnet(cfg, diameter: float, target: float, vary: str,
-                  bounds: tuple[float, float], samples: int = 7,
-                  xtol: float = 1e-5) -> dict[str, Any]:
+                  bounds: tuple[float, float], samples: int = 7, xtol: float = 1e-5,
+                  coupling: str | None = None) -> dict[str, Any]:
     """The placement of the first magnet (``vary`` in bounds, m) giving active tip ``target``.
 
-    Each evaluation solves the magnet loads with the thin-wire solver on the config's FE
-    needle (the arc through the measured active deflection: the *measured-arc* mode; the
-    needle shape is not updated from the model), reduces and fits them as the pipeline
-    does, and runs the active insertion. target: m, bevel direction positive; samples: points
-    sampled on the bounds before the root-find; xtol: m, the placement's tolerance.
+    Each evaluation solves the magnet loads with the thin-wire solver and runs the active
+    insertion with them (``[loads] mode``: fitted point loads or distributed q(s)).
+    coupling : "measured_arc" — the loads are solved once on the config's FE needle (the arc
+    through the measured active deflection; the shape is not updated from the model) —
+    or "self_consistent" — the coupled loop of :mod:`pipeline.coupling` on the model's own
+    shapes (about ten times the cost; a placement whose loop snaps or does not converge is
+    an error naming it). Default: the config's ``[coupling] mode``.
+    target: m, bevel direction positive; samples: points sampled on the bounds before the
+    root-find; xtol: m, the placement's tolerance.
     """
+    coupling = cfg.coupling.mode if coupling is None else coupling
+    if coupling not in ("measured_arc", "self_consistent"):
+        raise DesignError(f"coupling = {coupling!r}: must be 'measured_arc' or "
+                          f"'self_consistent'")
     if vary not in ("offset_mm", "x_mm"):
         raise DesignError(f"vary = {vary!r}: must be 'offset_mm' or 'x_mm'")
     if not math.isfinite(target):
@@ -324,16 +347,28 @@ def design_magnet(cfg, diameter: float, target: float, vary: str,
     runs: dict[float, Any] = {}
 
     def tip(value: float) -> float:
+        from pipeline.coupling import loads_actuation, run_coupled
+
         magnets = placed_magnets(cfg, vary, value)
         try:
-            loads, switch = wire_point_loads(cfg, case, magnets)
+            if coupling == "measured_arc":
+                results = wire_arc_results(cfg, case, magnets)
+                act = loads_actuation(cfg, case, results, cfg.loads.mode)
+                res = needle.simulate(case.diameter, case.insertion_force, cfg.tissue, options,
+                                      actuation=act, bevel_sign=s)
+            else:
+                placed = dataclasses.replace(cfg, magnets=magnets)
+                out = run_coupled(placed, solver=shared_source_solver(placed, magnets),
+                                  cases=[case])[0]
+                if out.status != "converged":
+                    raise DesignError(f"{vary} = {value * 1e3:g} mm: the coupled loop ended "
+                                      f"{out.status} ({out.reason}); narrow the bounds")
+                results, res = out.loads, out.insertion
+            switch = reduce_results(cfg, results)[1]
         except DesignError:
             raise
         except ValueError as exc:
             raise DesignError(f"{vary} = {value * 1e3:g}: {exc}") from None
-        act = fit_loads(cfg, case, loads)
-        res = needle.simulate(case.diameter, case.insertion_force, cfg.tissue, options,
-                              actuation=act, bevel_sign=s)
         runs[value] = (res, switch)
         return float(res.tip_deflection[-1] * s)
 
@@ -354,7 +389,7 @@ def design_magnet(cfg, diameter: float, target: float, vary: str,
         "switch_depth_mm": None if switch is None else switch * 1e3,
         "evaluations": sol.evaluations + 1,
         "solver": "wire",
-        "coupling": "measured_arc",
+        "coupling": coupling,
         "_stem": f"magnet_{paths.diameter_tag(case.diameter)}_tip{target * 1e3:g}mm_{vary}",
         "_bevel_sign": s,
         "_runs": {"passive": passive, "designed": designed},
@@ -386,6 +421,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="near-face distance from the needle line, or near-edge x")
     m.add_argument("--bounds", type=float, nargs=2, metavar=("LO", "HI"), required=True,
                    help="bounds of the varied coordinate (mm)")
+    m.add_argument("--coupling", choices=("measured_arc", "self_consistent"),
+                   help="needle shape for the loads (default: the config's [coupling] mode)")
     m.add_argument("--out", type=Path, help="output folder (default results/<config>/design)")
     return p
 
@@ -404,7 +441,7 @@ def run(cfg, args: argparse.Namespace) -> dict:
                  f"{record['distance_from_tip_mm']:.3g} mm from the tip")
     else:
         record = design_magnet(cfg, args.diameter_mm * mm, args.target_tip_mm * mm, args.vary,
-                               bounds)
+                               bounds, coupling=args.coupling)
         label = f"active, magnet {args.vary.removesuffix('_mm')} = {record[args.vary]:.4g} mm"
     out = args.out or paths.results_dir(cfg.name) / "design"
     write_design(record, out, label)

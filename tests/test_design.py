@@ -100,10 +100,12 @@ SMOKE = dataclasses.replace(SMOKE, sweep=dataclasses.replace(SMOKE.sweep, depths
 
 
 def _active_tip(cfg, vary, value):
+    from pipeline.coupling import loads_actuation
+
     case = cfg.cases[0]
-    loads, _ = design.wire_point_loads(cfg, case, design.placed_magnets(cfg, vary, value))
+    results = design.wire_arc_results(cfg, case, design.placed_magnets(cfg, vary, value))
     res = needle.simulate(case.diameter, case.insertion_force, cfg.tissue, cfg.model,
-                          actuation=design.fit_loads(cfg, case, loads))
+                          actuation=loads_actuation(cfg, case, results, "point_loads"))
     return float(res.tip_deflection[-1] * cfg.model.bevel_sign)
 
 
@@ -137,3 +139,19 @@ def test_bad_magnet_requests_are_one_line_errors(tmp_path, capsys, extra, match)
     err = capsys.readouterr().err.strip()
     assert err.startswith("error: ") and "\n" not in err and match in err
     assert not out.exists()
+
+
+def test_self_consistent_magnet_offset_reaches_the_target():
+    """Coupled mode: the found placement, run through the coupled loop again, gives T."""
+    from pipeline.coupling import run_coupled
+
+    rec = design.design_magnet(SMOKE, D, 31e-3, "offset_mm", (30e-3, 45e-3), samples=2,
+                               xtol=2e-4, coupling="self_consistent")
+    assert rec["coupling"] == "self_consistent"
+    mags = design.placed_magnets(SMOKE, "offset_mm", rec["offset_mm"] * 1e-3)
+    # the coupling's own wire solver (a source per depth), not the design's shared one
+    placed = dataclasses.replace(SMOKE, magnets=mags,
+                                 fem=dataclasses.replace(SMOKE.fem, solver="wire"))
+    out = run_coupled(placed, cases=[SMOKE.cases[0]])[0]
+    assert out.status == "converged"
+    assert out.tip_deflection * SMOKE.model.bevel_sign * 1e3 == pytest.approx(31.0, abs=0.1)
