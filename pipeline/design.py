@@ -125,6 +125,15 @@ def _case(cfg, diameter: float):
         ) from None
 
 
+def _passive(cfg, case) -> needle.InsertionResult:
+    return needle.simulate(case.diameter, case.insertion_force, cfg.tissue, cfg.model,
+                           bevel_sign=cfg.model.bevel_sign)
+
+
+def _head(cfg, case) -> dict[str, Any]:
+    return {"config": cfg.name, "diameter_mm": case.diameter * 1e3}
+
+
 def _bounds(bounds, default, name: str, unit: str, scale: float) -> tuple[float, float]:
     lo, hi = default if bounds is None else bounds
     if not (math.isfinite(lo) and math.isfinite(hi)):
@@ -185,11 +194,9 @@ def design_actuator(cfg, diameter: float, target: float, *, distance: float | No
                            (lo, hi), "distance_from_tip_mm", ("mm", 1e-3))
         force_found, dist_found = force, sol.x
     designed = run(force_found, dist_found)
-    passive = needle.simulate(case.diameter, case.insertion_force, cfg.tissue, options,
-                              bevel_sign=s)
+    passive = _passive(cfg, case)
     return {
-        "config": cfg.name,
-        "diameter_mm": case.diameter * 1e3,
+        **_head(cfg, case),
         "toward": toward,
         "force_mN": force_found * 1e3,
         "distance_from_tip_mm": dist_found * 1e3,
@@ -375,11 +382,9 @@ def design_magnet(cfg, diameter: float, target: float, vary: str,
     sol = solve_target(tip, target, bounds, vary, ("mm", 1e-3), samples=samples, xtol=xtol,
                        tip_tol=MAGNET_TIP_TOL)
     designed, switch = runs[sol.x]
-    passive = needle.simulate(case.diameter, case.insertion_force, cfg.tissue, options,
-                              bevel_sign=s)
+    passive = _passive(cfg, case)
     return {
-        "config": cfg.name,
-        "diameter_mm": case.diameter * 1e3,
+        **_head(cfg, case),
         "vary": vary,
         vary: sol.x * 1e3,
         "bounds_mm": [bounds[0] * 1e3, bounds[1] * 1e3],
