@@ -41,8 +41,8 @@ def main(argv=None) -> int:
               f"{rec['achieved_tip_mm']:.3f} mm)")
     if not skip_magnet:
         t0, c0 = time.perf_counter(), time.process_time()
-        rec = design.design_magnet(cfg, 0.38e-3, 30e-3, "offset_mm", (25e-3, 60e-3))
-        print(f"magnet offset for a 30 mm active tip (0.38 mm, wire solver, measured arc): "
+        rec = design.design_magnet(cfg, 0.38e-3, 43e-3, "offset_mm", (25e-3, 60e-3))
+        print(f"magnet offset for a 43 mm active tip (0.38 mm, wire solver, measured arc): "
               f"{time.perf_counter() - t0:.1f} s wall, {time.process_time() - c0:.1f} s CPU "
               f"({rec['evaluations']} evaluations; offset {rec['offset_mm']:.3f} mm, tip "
               f"{rec['achieved_tip_mm']:.3f} mm)")
