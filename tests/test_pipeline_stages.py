@@ -26,8 +26,10 @@ def test_stamps_change_only_where_inputs_change(tmp_path):
     assert write_targets(build_config(raw), paths.DEFAULT_CONFIG, out) == []
     assert stamp_times(out.parent) == before
 
+    # The coupled step's stamp covers every input (it reruns the FE and the model), so it
+    # changes with each edit.
     raw["cases"][1]["insertion_force_mN"] = 16.0  # a needle-model input only
-    assert write_targets(build_config(raw), paths.DEFAULT_CONFIG, out) == ["model"]
+    assert write_targets(build_config(raw), paths.DEFAULT_CONFIG, out) == ["model", "couple"]
 
     raw["cases"][1]["arc_tip_deflection_mm"] = 20.0  # the FE geometry of one diameter
-    assert write_targets(build_config(raw), paths.DEFAULT_CONFIG, out) == ["fem-d0.51"]
+    assert write_targets(build_config(raw), paths.DEFAULT_CONFIG, out) == ["fem-d0.51", "couple"]
