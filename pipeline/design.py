@@ -39,7 +39,7 @@ from pipeline.io import write_json
 from pipeline.plotting import SINGLE, save, subplots
 
 __all__ = ["DesignError", "Solve1D", "design_actuator", "design_magnet", "placed_magnets",
-           "reduce_results", "shared_source_solver", "solve_target", "wire_arc_results",
+           "reduce_results", "solve_target", "wire_arc_results",
            "wire_point_loads", "write_design"]
 
 #: Sample points on the bounds before the root-find (both end points included).
@@ -288,24 +288,6 @@ def wire_point_loads(cfg, case, magnets) -> tuple[list, float | None]:
     return reduce_results(cfg, wire_arc_results(cfg, case, magnets))
 
 
-def shared_source_solver(cfg, magnets):
-    """A coupling solver (centre line, depth) -> DepthResult on the thin wire that builds the
-    magnets' closed-form source once, not at every depth and iteration."""
-    from fem import needle_material
-    from fem.sources import magnet_source
-
-    wire = _wire()
-    magnets = tuple(magnets)
-    field = magnet_source(magnets, tuple(cfg.fem.source_cells))
-    material = needle_material(cfg.fem.bh_curve, cfg.fem.linear_mur)
-
-    def solve(line, depth):
-        state = wire.prepare(magnets, line, cfg.fem, material, field=field)
-        return wire.solve_depth(magnets, line, depth, cfg.fem, state=state)
-
-    return solve
-
-
 def placed_magnets(cfg, vary: str, value: float) -> tuple:
     """The config's magnets with the first one moved: its near face (lowest y) to y = value
     (``offset_mm``) or its near edge (lowest x) to x = value (``x_mm``); value in m."""
@@ -354,7 +336,7 @@ def design_magnet(cfg, diameter: float, target: float, vary: str,
     runs: dict[float, Any] = {}
 
     def tip(value: float) -> float:
-        from pipeline.coupling import loads_actuation, run_coupled
+        from pipeline.coupling import default_solver, loads_actuation, run_coupled
 
         magnets = placed_magnets(cfg, vary, value)
         try:
@@ -364,9 +346,9 @@ def design_magnet(cfg, diameter: float, target: float, vary: str,
                 res = needle.simulate(case.diameter, case.insertion_force, cfg.tissue, options,
                                       actuation=act, bevel_sign=s)
             else:
-                placed = dataclasses.replace(cfg, magnets=magnets)
-                out = run_coupled(placed, solver=shared_source_solver(placed, magnets),
-                                  cases=[case])[0]
+                placed = dataclasses.replace(
+                    cfg, magnets=magnets, fem=dataclasses.replace(cfg.fem, solver="wire"))
+                out = run_coupled(placed, solver=default_solver(placed), cases=[case])[0]
                 if out.status != "converged":
                     raise DesignError(f"{vary} = {value * 1e3:g} mm: the coupled loop ended "
                                       f"{out.status} ({out.reason}); narrow the bounds")

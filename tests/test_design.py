@@ -149,7 +149,7 @@ def test_self_consistent_magnet_offset_reaches_the_target():
                                xtol=2e-4, coupling="self_consistent")
     assert rec["coupling"] == "self_consistent"
     mags = design.placed_magnets(SMOKE, "offset_mm", rec["offset_mm"] * 1e-3)
-    # the coupling's own wire solver (a source per depth), not the design's shared one
+    # the whole coupled loop again, outside the design's root-find
     placed = dataclasses.replace(SMOKE, magnets=mags,
                                  fem=dataclasses.replace(SMOKE.fem, solver="wire"))
     out = run_coupled(placed, cases=[SMOKE.cases[0]])[0]
