@@ -8,6 +8,7 @@
 #   make bench                  FE, needle-model and FE-vs-wire benchmarks
 #   make tissue                 tissue characterisation on the synthetic records
 #   make sensitivity | bands    the Morris study and the active prediction bands (long runs)
+#   make design                 example: the actuator force for a 50 mm tip deflection
 #
 # Every output is a real file target; stage stamps (build/<config>/*.json) change
 # only when the config values a stage depends on change, so a config edit rebuilds
@@ -37,10 +38,10 @@ export MPLBACKEND := Agg
 export PYTHONHASHSEED := 0
 
 .PHONY: reproduce all test smoke lint bench bench-fem bench-needle bench-wire tissue clean distclean venv help \
-        sensitivity bands fe-check
+        sensitivity bands design fe-check
 
 help:
-	@sed -n '2,11p' Makefile
+	@sed -n '2,13p' Makefile
 
 venv: $(INSTALLED)
 
@@ -90,6 +91,11 @@ $(TISSUE_OUT)/recovery.csv: configs/paper.toml $(TISSUE_CODE) | $(INSTALLED)
 sensitivity bands: | $(INSTALLED)
 	$(RUN) study --config configs/studies/$@.toml
 
+# The design tool (pipeline/design.py): change DESIGN_ARGS for another request.
+DESIGN_ARGS ?= actuator --diameter-mm 0.38 --target-tip-mm 50 --distance-from-tip-mm 10
+design: $(INSTALLED)
+	$(RUN) design $(DESIGN_ARGS) --config $(CONFIG)
+
 clean:
 	rm -rf build results meshes
 
@@ -98,7 +104,7 @@ distclean: clean
 
 # ------------------------------------------------------------ the study ---
 # Goals that need the study graph read the config (through targets.mk).
-STUDY_GOALS := $(filter-out test lint smoke bench bench-fem bench-needle bench-wire tissue sensitivity bands clean distclean venv help,$(or $(MAKECMDGOALS),reproduce))
+STUDY_GOALS := $(filter-out test lint smoke bench bench-fem bench-needle bench-wire tissue sensitivity bands design clean distclean venv help,$(or $(MAKECMDGOALS),reproduce))
 
 ifneq ($(STUDY_GOALS),)
 # A bad CONFIG path is one line, before anything runs (make cannot use paths with spaces).
