@@ -301,6 +301,35 @@ class Fig10:
 
 
 @dataclasses.dataclass(frozen=True)
+class CouplingOptions:
+    """Config section ``[coupling]``: where the FE needle's shape comes from.
+
+    mode : "measured_arc" (an arc through ``cases.arc_tip_deflection_mm``) |
+        "self_consistent" (the model's own shape, iterated; no measured input).
+    max_iterations : model reruns allowed before "not_converged".
+    tolerance : m — largest change of the tip deflection at any solved depth.
+    relaxation : "aitken" (ω from Aitken's Δ² rule, started at ``relaxation_factor``) |
+        "fixed" (ω = ``relaxation_factor``) | "none" (ω = 1).
+    relaxation_factor : ω in (0, 1]; min_relaxation : the smallest ω Aitken may take.
+    centre_line_step : m — vertex spacing of the centre lines handed to the solver.
+    """
+
+    mode: str = dataclasses.field(
+        default="measured_arc", metadata={"choices": ("measured_arc", "self_consistent")}
+    )
+    max_iterations: int = dataclasses.field(default=12, metadata={"ge": 1, "le": 100})
+    tolerance: float = dataclasses.field(default=0.05e-3, metadata={"unit": "mm", "gt": 0.0})
+    relaxation: str = dataclasses.field(
+        default="aitken", metadata={"choices": ("aitken", "fixed", "none")}
+    )
+    relaxation_factor: float = dataclasses.field(default=1.0, metadata={"gt": 0.0, "le": 1.0})
+    min_relaxation: float = dataclasses.field(default=0.1, metadata={"gt": 0.0, "le": 1.0})
+    centre_line_step: float = dataclasses.field(
+        default=2e-3, metadata={"unit": "mm", "gt": 0.0}
+    )
+
+
+@dataclasses.dataclass(frozen=True)
 class Config:
     """A whole study, resolved and validated. Package sections are the packages' own dataclasses."""
 
@@ -367,7 +396,6 @@ def build_config(raw: dict[str, Any]) -> Config:
     """Validate a parsed config file and build the :class:`Config`."""
     from fem import FemSettings, Magnet
     from needle import ModelOptions, Tissue
-    from pipeline.coupling import CouplingOptions
     from pipeline.fits import LoadFitOptions
     from tissue import PhantomSpec
 

@@ -39,8 +39,9 @@ import needle
 from fem import NeedleArc, NeedlePolyline, arc_radius
 from fem.study import COLUMNS, DepthResult
 from pipeline import paths
-from pipeline.fits import fit_diameter, fits_document, loads_columns
-from pipeline.reduce import reduce_sweep
+from pipeline.config import CouplingOptions
+from pipeline.fits import fits_of_loads
+from pipeline.reduce import depth_samples, reduce_sweep
 
 __all__ = [
     "STATUSES",
@@ -60,35 +61,6 @@ STATUSES = ("converged", "snapped", "not_converged")
 #: solver(needle, depth m) -> loads at that depth (fem.study.DepthResult); the needle is a
 #: fem.NeedlePolyline (the coupled loop) or a fem.NeedleArc (the measured arc)
 Solver = Callable[[NeedlePolyline | NeedleArc, float], DepthResult]
-
-
-@dataclasses.dataclass(frozen=True)
-class CouplingOptions:
-    """Config section ``[coupling]``: where the FE needle's shape comes from.
-
-    mode : "measured_arc" (an arc through ``cases.arc_tip_deflection_mm``) |
-        "self_consistent" (the model's own shape, iterated; no measured input).
-    max_iterations : model reruns allowed before "not_converged".
-    tolerance : m — largest change of the tip deflection at any solved depth.
-    relaxation : "aitken" (ω from Aitken's Δ² rule, started at ``relaxation_factor``) |
-        "fixed" (ω = ``relaxation_factor``) | "none" (ω = 1).
-    relaxation_factor : ω in (0, 1]; min_relaxation : the smallest ω Aitken may take.
-    centre_line_step : m — vertex spacing of the centre lines handed to the solver.
-    """
-
-    mode: str = dataclasses.field(
-        default="measured_arc", metadata={"choices": ("measured_arc", "self_consistent")}
-    )
-    max_iterations: int = dataclasses.field(default=12, metadata={"ge": 1, "le": 100})
-    tolerance: float = dataclasses.field(default=0.05e-3, metadata={"unit": "mm", "gt": 0.0})
-    relaxation: str = dataclasses.field(
-        default="aitken", metadata={"choices": ("aitken", "fixed", "none")}
-    )
-    relaxation_factor: float = dataclasses.field(default=1.0, metadata={"gt": 0.0, "le": 1.0})
-    min_relaxation: float = dataclasses.field(default=0.1, metadata={"gt": 0.0, "le": 1.0})
-    centre_line_step: float = dataclasses.field(
-        default=2e-3, metadata={"unit": "mm", "gt": 0.0}
-    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -206,13 +178,9 @@ def loads_actuation(cfg, case, results: Sequence[DepthResult], mode: str):
 
     if mode == "distributed":
         return model_stage.distributed_loads([(r.depth, _table_columns(r)) for r in results])
-    samples = []
-    for r in results:
-        s, ds, cols = r.table()
-        samples.append((r.depth, s, cols["q_N_per_m"], ds))
-    pl, _ = reduce_sweep(samples, cfg.loads.stage_moment_tol, cfg.loads.end_zone)
-    entry = fit_diameter(loads_columns(pl), round(case.diameter * 1e3, 9), cfg.loads)
-    return needle.fits_from_document(fits_document([entry]), case.diameter, "coupling fits")
+    pl, _ = reduce_sweep(depth_samples(results), cfg.loads.stage_moment_tol, cfg.loads.end_zone)
+    doc = fits_of_loads(pl, case.diameter, cfg.loads)
+    return needle.fits_from_document(doc, case.diameter, "coupling fits")
 
 
 def _solve_all(solver: Solver, diameter: float, lines, depths) -> list[DepthResult]:

@@ -252,13 +252,9 @@ def public(record: dict) -> dict:
 def reduce_results(cfg, results) -> tuple[list, float | None]:
     """Point loads and switch depth (m) of one diameter from in-memory ``fem.study.DepthResult``s
     (the same reduction as ``python -m pipeline loads`` applies to the load files)."""
-    from pipeline.reduce import reduce_sweep
+    from pipeline.reduce import depth_samples, reduce_sweep
 
-    samples = []
-    for res in results:
-        s, ds, cols = res.table()
-        samples.append((res.depth, s, cols["q_N_per_m"], ds))
-    return reduce_sweep(samples, cfg.loads.stage_moment_tol, cfg.loads.end_zone)
+    return reduce_sweep(depth_samples(results), cfg.loads.stage_moment_tol, cfg.loads.end_zone)
 
 
 def _wire():

@@ -145,6 +145,11 @@ def loads_columns(loads: Sequence[StageLoads]) -> dict[str, np.ndarray]:
     }
 
 
+def fits_of_loads(loads: Sequence[StageLoads], diameter: float, opts: LoadFitOptions) -> dict:
+    """The fits document (as fits.json) of one diameter (m) from its point loads in memory."""
+    return fits_document([fit_diameter(loads_columns(loads), round(diameter * 1e3, 9), opts)])
+
+
 def read_loads_table(path: str | Path, depths: Sequence[float]) -> dict[str, np.ndarray]:
     """Columns of a loads table (``results/loads/d*.csv``), checked against the sweep.
 

@@ -263,3 +263,14 @@ def cantilever_tip_deflection(
     v(L) = Σ F a² (3L − a) / (6 EI).
     """
     return float(sum(F * a**2 * (3 * length - a) for F, a in forces) / (6 * EI))
+
+
+def depth_samples(results) -> list[tuple[float, np.ndarray, np.ndarray, np.ndarray]]:
+    """``(depth, s, q, ds)`` per depth (SI) of in-memory depth results
+    (``fem.study.DepthResult``), exactly as their load files hold them: the input of
+    :func:`reduce_sweep` for runs that do not write the files (coupling, design, studies)."""
+    out = []
+    for r in results:
+        s, ds, cols = r.table()
+        out.append((r.depth, s, cols["q_N_per_m"], ds))
+    return out

@@ -181,12 +181,11 @@ def fit_loads(cfg, diameter: float, samples) -> Any:
     samples : [(depth m, s m (n,), q N/m (n,), ds m (n,) or None)] in increasing depth.
     """
     from needle.loads import fits_from_document
-    from pipeline.fits import fit_diameter, fits_document, loads_columns
+    from pipeline.fits import fits_of_loads
     from pipeline.reduce import reduce_sweep
 
     loads, _ = reduce_sweep(samples, cfg.loads.stage_moment_tol, cfg.loads.end_zone)
-    cols = loads_columns(loads)
-    doc = fits_document([fit_diameter(cols, round(diameter * 1e3, 9), cfg.loads)])
+    doc = fits_of_loads(loads, diameter, cfg.loads)
     return fits_from_document(doc, diameter)
 
 
@@ -334,6 +333,7 @@ def wire_loads(ctx: dict, x: dict) -> list:
     wire solver with the sample's magnet datums and B–H curve."""
     from fem import wire
     from pipeline.fem_stage import needle_arc
+    from pipeline.reduce import depth_samples
 
     cfg, fem = ctx["cfg"], ctx["fem"]
     x0, y0 = ctx["base_near_edge"]
@@ -351,12 +351,8 @@ def wire_loads(ctx: dict, x: dict) -> list:
     for case in cfg.cases:
         arc = needle_arc(cfg, case)
         state = wire.prepare(magnets, arc, fem, material, field=field)
-        samples = []
-        for depth in arc.cuts:
-            res = wire.solve_depth(None, arc, float(depth), fem, state=state)
-            s, ds, cols = res.table()
-            samples.append((res.depth, s, cols["q_N_per_m"], ds))
-        out.append(fit_loads(cfg, case.diameter, samples))
+        results = [wire.solve_depth(None, arc, float(d), fem, state=state) for d in arc.cuts]
+        out.append(fit_loads(cfg, case.diameter, depth_samples(results)))
     return out
 
 
