@@ -32,13 +32,19 @@ def _opts(**kw) -> ModelOptions:
     return ModelOptions(**base)
 
 
+#: Both bases hold the exact cantilever solution of a point load without foundation (cubic
+#: Hermite elements reproduce the piecewise-cubic deflection; the two-piece basis is cubic
+#: on each side of the load): the error is round-off, measured 2e-13 at worst (N = 10).
+CANTILEVER_RTOL = 1e-9
+
+
 @pytest.mark.parametrize("basis", ["two_piece", "n_element"])
 def test_cantilever_tip_load(basis):
     force = 2e-3
     res = simulate(D, 0.0, OFF, _opts(basis=basis), actuation=PointLoads((force,), (0.0,)))
     ei = section(D, E)[0]
     for depth, tip in zip(res.depths, res.tip_deflection, strict=True):
-        assert tip == pytest.approx(force * depth**3 / (3 * ei), rel=5e-3)
+        assert tip == pytest.approx(force * depth**3 / (3 * ei), rel=CANTILEVER_RTOL)
 
 
 @pytest.mark.parametrize(("basis", "n", "frac"), [("two_piece", 2, 0.5), ("n_element", 10, 0.3)])
@@ -54,7 +60,9 @@ def test_cantilever_point_load_at_a(basis, n, frac):
     )
     ei = section(D, E)[0]
     a = frac * L
-    assert res.tip_deflection[-1] == pytest.approx(force * a**2 * (3 * L - a) / (6 * ei), rel=5e-3)
+    assert res.tip_deflection[-1] == pytest.approx(
+        force * a**2 * (3 * L - a) / (6 * ei), rel=CANTILEVER_RTOL
+    )
 
 
 def hetenyi_tip(force: float, length: float, ei: float, k: float) -> float:
@@ -87,14 +95,30 @@ def test_hetenyi_reference_limits():
     assert hetenyi_tip(1e-3, 0.5, ei, k) == pytest.approx(2 * 1e-3 * lam / k, rel=1e-6)
 
 
-@pytest.mark.parametrize("n", [16, 32])
-def test_hetenyi_n_element(n):
+#: Hermite elements on a foundation converge as h⁴ in the tip deflection. Measured relative
+#: errors: N = 16: 1.9e-4, N = 32: 1.24e-5, N = 64: 7.8e-7; each bound below is about 5×
+#: the measured error, so a lost order (h³ would give ~1e-3 at N = 16) fails.
+HETENYI_RTOL = {16: 1e-3, 32: 6e-5}
+
+
+def _hetenyi_error(n: int) -> float:
     ei = section(D, E)[0]
     k = 4830.0
     force = 1e-2
     kmat = bending_matrix(L, n, ei) + foundation_matrix(L, n, k)
     q = np.linalg.solve(kmat, force * point_vector(L, n, np.array([L]))[0])
-    assert q[-2] == pytest.approx(hetenyi_tip(force, L, ei, k), rel=0.02)
+    return abs(q[-2] / hetenyi_tip(force, L, ei, k) - 1.0)
+
+
+@pytest.mark.parametrize("n", sorted(HETENYI_RTOL))
+def test_hetenyi_n_element(n):
+    assert _hetenyi_error(n) < HETENYI_RTOL[n]
+
+
+def test_hetenyi_n_element_converges_at_fourth_order():
+    errors = [_hetenyi_error(n) for n in (16, 32, 64)]
+    rates = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    np.testing.assert_allclose(rates, 4.0, atol=0.1)
 
 
 def test_two_pieces_miss_the_hetenyi_tolerance():

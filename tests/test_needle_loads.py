@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-import dataclasses
 import json
 
 import numpy as np
@@ -143,7 +142,9 @@ def test_point_loads_validate():
         PointLoads((1e-3,), (-1e-3,))
     x, f = PointLoads((1e-3,), (0.02,))(0.015)
     assert x[0] == 0.0  # behind the base: acts where it does no work
-    assert dataclasses.is_dataclass(PointLoads)
+    x, f = PointLoads((1e-3, -2e-3), (0.0, 0.004))(0.015)
+    np.testing.assert_allclose(x, [0.015, 0.011])  # positions from the base: depth − distance
+    np.testing.assert_array_equal(f, [1e-3, -2e-3])
 
 
 def test_simulate_refuses_extrapolated_fits(tmp_path):

@@ -96,9 +96,11 @@ def test_calibration_recovers_known_forces():
     known = [8e-3, 12e-3, 18e-3]
     targets = [passive_tip(d, p, TISSUE, opts) for (d, _), p in zip(CASES, known, strict=True)]
     for (d, _), p, t in zip(CASES, known, targets, strict=True):
-        assert force_for(d, t, TISSUE, opts) == pytest.approx(p, rel=1e-5)
+        # brentq's rtol is 1e-8 (measured error 4e-11)
+        assert force_for(d, t, TISSUE, opts) == pytest.approx(p, rel=1e-7)
     cal = calibrate([d for d, _ in CASES], targets, [p for _, p in CASES], TISSUE, opts)
-    assert max(abs(e) for e in cal.errors_pct) < 1e-3
+    # four unknowns, three data: an exact fit; least squares reaches 3e-11 % (ftol 1e-12)
+    assert max(abs(e) for e in cal.errors_pct) < 1e-6
 
 
 def test_calibration_that_runs_out_of_evaluations_raises():

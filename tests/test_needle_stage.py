@@ -61,7 +61,9 @@ def test_outputs_with_fits(tmp_path):
     assert tuple(t1[0]) == model_stage.TABLE1_COLUMNS and len(t1) == 4
     assert all(cell != "" for row in t1[1:] for cell in row)
     tc = _read(out / "table1_calibrated.csv")
-    assert all(abs(float(r[5])) <= 3.0 for r in tc[1:])  # calibrated passive error ≤ 3 %
+    # four unknowns (P per diameter, β), three data: the fit is exact; measured |err| ≤ 8e-14 %
+    assert all(abs(float(r[5])) <= 1e-6 for r in tc[1:])
+    assert [float(r[3]) for r in tc[1:]] == pytest.approx([float(r[4]) for r in tc[1:]], rel=1e-6)
     assert summary["calibration"] is not None
     f9 = _read(out / "fig9_shapes.csv")
     assert tuple(f9[0]) == model_stage.FIG9_COLUMNS
