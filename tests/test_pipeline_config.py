@@ -1,12 +1,14 @@
 """Config validation: every bad value is one line naming the key, and nothing is written."""
 
+import json
 import subprocess
 import sys
+import tomllib
 
 import pytest
 
 from pipeline import paths
-from pipeline.config import ConfigError, load_config, resolved
+from pipeline.config import ConfigError, build_config, load_config, resolved
 
 PAPER = (paths.CONFIGS / "paper.toml").read_text()
 
@@ -19,9 +21,36 @@ def test_paper_config_loads_in_si():
     assert cfg.sweep.depths[-1] == pytest.approx(0.150)
 
 
-def test_resolved_config_round_trips(tmp_path):
-    cfg = load_config(paths.DEFAULT_CONFIG)
-    again = resolved(cfg)
+def _toml_value(v):
+    """A resolved-config value as TOML text (tables inline; the test needs no TOML writer)."""
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return json.dumps(v)  # a JSON string of ASCII text is a TOML basic string
+    return repr(v)  # int, or a finite float (repr round-trips exactly)
+
+
+SHIPPED = sorted(paths.CONFIGS.glob("*.toml"))
+
+
+def test_every_shipped_config_is_checked():
+    assert {p.name for p in SHIPPED} >= {"paper.toml", "smoke.toml", "paper_wire.toml"}
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.name)
+def test_resolved_config_round_trips(path):
+    """build_config(resolved(cfg) written as TOML) == cfg: no key lost, no unit applied twice."""
+    cfg = load_config(path)
+    text = "\n".join(f"{k} = {_toml_value(v)}" for k, v in resolved(cfg).items())
+    assert build_config(tomllib.loads(text)) == cfg
+
+
+def test_resolved_config_is_in_file_units():
+    again = resolved(load_config(paths.DEFAULT_CONFIG))
     assert again["cases"][0]["diameter_mm"] == pytest.approx(0.38)
     assert again["sweep"]["depths_mm"][0] == pytest.approx(10.0)
 
