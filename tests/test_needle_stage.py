@@ -6,9 +6,10 @@ import csv
 import dataclasses
 import json
 
+import matplotlib.pyplot as plt
 import pytest
 
-from needle import LoadsError, ModelOptions, Tissue
+from needle import LoadsError, ModelOptions, Tissue, simulate
 from pipeline import model_stage
 from pipeline.config import Case, Config, Fig10, from_table, load_toml
 from pipeline.paths import DEFAULT_CONFIG
@@ -60,6 +61,19 @@ def test_outputs_with_fits(tmp_path):
     t1 = _read(out / "table1.csv")
     assert tuple(t1[0]) == model_stage.TABLE1_COLUMNS and len(t1) == 4
     assert all(cell != "" for row in t1[1:] for cell in row)
+    cfg = _cfg()
+    # content, by an independent route: the passive column is the model run directly
+    # (CSV cells carry 6 significant digits), the error column is (exp − model)/exp
+    direct = [
+        abs(simulate(c.diameter, c.insertion_force, cfg.tissue, cfg.model).tip_deflection[-1])
+        for c in cfg.cases
+    ]
+    passive = [float(r[4]) * 1e-3 for r in t1[1:]]
+    assert passive == pytest.approx(direct, rel=1e-5)
+    for r in t1[1:]:
+        exp, model = float(r[3]), float(r[4])
+        # the model cell is rounded to 6 digits: ±5e-6 relative, at most 5e-4 % here
+        assert float(r[5]) == pytest.approx((exp - model) / exp * 100, abs=1e-3)
     tc = _read(out / "table1_calibrated.csv")
     # four unknowns (P per diameter, β), three data: the fit is exact; measured |err| ≤ 8e-14 %
     assert all(abs(float(r[5])) <= 1e-6 for r in tc[1:])
@@ -68,13 +82,21 @@ def test_outputs_with_fits(tmp_path):
     f9 = _read(out / "fig9_shapes.csv")
     assert tuple(f9[0]) == model_stage.FIG9_COLUMNS
     assert {r[1] for r in f9[1:]} == {"passive", "active"}
+    for row in t1[1:]:  # each passive shape ends at Table 1's passive tip deflection
+        shape = [r for r in f9[1:] if r[0] == row[0] and r[1] == "passive"]
+        assert float(shape[-1][2]) == pytest.approx(cfg.model.depth * 1e3)
+        assert abs(float(shape[-1][3])) == pytest.approx(float(row[4]), rel=1e-5)
     f10 = _read(out / "fig10.csv")
     assert tuple(f10[0]) == model_stage.FIG10_COLUMNS
     assert {r[0] for r in f10[1:]} == {"tip", "10mm_from_tip"}
     tip = [float(r[2]) for r in f10[1:] if r[0] == "tip"]
     assert tip == sorted(tip)  # more force along the bevel, more deflection
+    fig10_row = next(r for r in t1[1:] if float(r[0]) == pytest.approx(cfg.fig10.diameter * 1e3))
+    assert tip[0] == pytest.approx(float(fig10_row[4]), rel=1e-5)  # zero force: passive tip
     for name in ("fig5", "fig9", "fig10"):
-        assert (out / "figures" / f"{name}.png").stat().st_size > 0
+        img = plt.imread(out / "figures" / f"{name}.png")
+        assert img.ndim == 3 and min(img.shape[:2]) > 200
+        assert (img[..., :3] < 0.5).mean() > 1e-3  # something is drawn on the white canvas
 
 
 def test_outputs_without_fits(tmp_path):
