@@ -124,8 +124,9 @@ TARGETS_MK := build/$(or $(NAME),$(STEM))/targets.mk
 # Every module a step imports: the CLI and config load the packages whose dataclasses
 # define the config's sections (fem, needle, tissue), so each rule runs all of them.
 CORE_CODE := $(wildcard pipeline/__init__.py fem/*.py needle/*.py tissue/*.py) \
-             pipeline/__main__.py pipeline/config.py pipeline/paths.py pipeline/io.py \
-             pipeline/stages.py pipeline/provenance.py pipeline/fits.py pipeline/reduce.py
+             pipeline/__main__.py pipeline/config.py pipeline/tomlclass.py pipeline/paths.py \
+             pipeline/io.py pipeline/stages.py pipeline/provenance.py pipeline/fits.py \
+             pipeline/reduce.py
 FEM_CODE := $(CORE_CODE) $(wildcard fem/data/*) pipeline/fem_stage.py
 MODEL_CODE := $(CORE_CODE) pipeline/model_stage.py pipeline/plotting.py
 FIGURE_CODE := $(CORE_CODE) pipeline/figures.py pipeline/plotting.py
