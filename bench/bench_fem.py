@@ -18,7 +18,6 @@ import dataclasses
 import tempfile
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 
@@ -29,10 +28,22 @@ from pipeline import fem_stage, paths
 from pipeline.config import AirCheck, Case, Sweep, from_table, load_toml
 
 
-def fem_config(path: Path) -> SimpleNamespace:
-    """The FE-relevant sections of a config file (works without the needle package)."""
+@dataclasses.dataclass(frozen=True)
+class FemSections:
+    """The config sections the FE stage takes (read without the needle package)."""
+
+    name: str
+    magnets: tuple[Magnet, ...]
+    fem: FemSettings
+    cases: tuple[Case, ...]
+    sweep: Sweep
+    air_check: AirCheck | None
+
+
+def fem_config(path: Path) -> FemSections:
+    """The FE sections of a config file, each checked by its own dataclass."""
     raw = load_toml(path)
-    return SimpleNamespace(
+    return FemSections(
         name=raw["name"],
         magnets=tuple(from_table(Magnet, t, f"magnets[{i}]") for i, t in enumerate(raw["magnets"])),
         fem=from_table(FemSettings, raw.get("fem", {}), "fem"),
@@ -102,10 +113,11 @@ def main() -> None:
     cfg = fem_config(args.config)
     if args.depths:
         depths = tuple(float(d) * 1e-3 for d in args.depths.split(","))
-        cfg.sweep = dataclasses.replace(cfg.sweep, depths=depths)
+        cfg = dataclasses.replace(cfg, sweep=dataclasses.replace(cfg.sweep, depths=depths))
     for kv in args.set:
         k, v = kv.split("=")
-        cfg.fem = dataclasses.replace(cfg.fem, **{k: type(getattr(cfg.fem, k))(float(v))})
+        fem = dataclasses.replace(cfg.fem, **{k: type(getattr(cfg.fem, k))(float(v))})
+        cfg = dataclasses.replace(cfg, fem=fem)
     cases = cfg.cases
     if args.diameters:
         want = [float(d) * 1e-3 for d in args.diameters.split(",")]
@@ -117,7 +129,7 @@ def main() -> None:
         for i, case in enumerate(cases):
             tag = paths.diameter_tag(case.diameter)
             mesh = out / "meshes" / f"{tag}.msh"
-            m = fem_stage.build_mesh(cfg, case, mesh)
+            m = fem_stage.build_mesh(cfg.magnets, cfg.fem, cfg.sweep, case, mesh)
             print(
                 f"{tag}: mesh {m['seconds']:.1f} s, {m['nodes']} nodes, {m['tets']} tets, "
                 f"h_needle {m['h_needle_m'] * 1e3:.3f} mm",
@@ -128,7 +140,10 @@ def main() -> None:
             if args.kernels_only:
                 break
             t0 = time.perf_counter()
-            rows = fem_stage.sweep(cfg, case, mesh, out / "forces" / tag, out / "fields" / tag)
+            rows = fem_stage.sweep(
+                cfg.magnets, cfg.fem, cfg.sweep, case, mesh,
+                out / "forces" / tag, out / "fields" / tag,
+            )
             print(f"  setup {rows[0]['setup_seconds']:.1f} s, unknowns {rows[0]['unknowns']}")
             print(
                 "  depth_mm newton cg solve_s depth_s F_mN F_egg_mN M0_uNm M0_egg_uNm tip_mN dM_rel"

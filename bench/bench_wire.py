@@ -54,14 +54,14 @@ def run(cfg, case, solver: str, out: Path) -> float:
     """Sweep one diameter with ``solver`` into ``out``/forces; wall seconds (mesh included)."""
     # No VTU fields (the wire solver writes none): both time the loads alone.
     fem = dataclasses.replace(cfg.fem, solver=solver, vtu_depths=())
-    cfg = dataclasses.replace(cfg, fem=fem)
     tag = paths.diameter_tag(case.diameter)
     t0 = time.perf_counter()
     mesh = None
     if solver == "fe":
         mesh = out / "meshes" / f"{tag}.msh"
-        fem_stage.build_mesh(cfg, case, mesh)
-    fem_stage.sweep(cfg, case, mesh, out / "forces" / tag, out / "fields" / tag)
+        fem_stage.build_mesh(cfg.magnets, fem, cfg.sweep, case, mesh)
+    forces, fields = out / "forces" / tag, out / "fields" / tag
+    fem_stage.sweep(cfg.magnets, fem, cfg.sweep, case, mesh, forces, fields)
     seconds = time.perf_counter() - t0
     stages.run_loads(cfg, out / "forces" / tag, out / "loads" / f"{tag}.csv")
     return seconds

@@ -99,7 +99,7 @@ def _run(args: argparse.Namespace) -> None:
         from pipeline import fem_stage
 
         case = stages.case_by_tag(cfg, args.case)
-        info = fem_stage.build_mesh(cfg, case, args.out)
+        info = fem_stage.build_mesh(cfg.magnets, cfg.fem, cfg.sweep, case, args.out)
         print(f"{args.out}: {info}", file=sys.stderr)
     elif args.step == "sweep":
         from pipeline import fem_stage
@@ -108,7 +108,7 @@ def _run(args: argparse.Namespace) -> None:
         case = stages.case_by_tag(cfg, args.case)
         fields = args.fields or args.out.parent.parent / "fields" / args.case
         t0 = time.perf_counter()
-        info = fem_stage.sweep(cfg, case, args.mesh, args.out, fields)
+        info = fem_stage.sweep(cfg.magnets, cfg.fem, cfg.sweep, case, args.mesh, args.out, fields)
         # Written last: its presence means every depth of the sweep is complete.
         write_json(
             args.out / "manifest.json",

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from fem import (
+    FemSettings,
     NeedleArc,
     NeedlePolyline,
     arc_radius,
@@ -37,9 +38,10 @@ from fem import (
 )
 from fem.study import COLUMNS, NeedleStudy
 from pipeline import paths
+from pipeline.config import AirCheck, Case, Config, Sweep
 from pipeline.io import atomic_path, read_columns, write_csv
 
-__all__ = ["air_check_load", "build_mesh", "needle_arc", "sweep"]
+__all__ = ["air_check_load", "build_mesh", "case_needle", "needle_arc", "sweep"]
 
 
 def read_centre_line(path: str | Path) -> np.ndarray:
@@ -53,34 +55,38 @@ def read_centre_line(path: str | Path) -> np.ndarray:
     return np.c_[xy, np.zeros(len(xy))]
 
 
-def needle_arc(cfg, case) -> NeedleArc | NeedlePolyline:
-    """The FE needle of one case, cut at every sweep depth: an arc of ``cfg.sweep.arc_length``
-    through the measured tip deflection, or the case's centre line when it gives one."""
+def case_needle(sweep_: Sweep, case: Case) -> NeedleArc | NeedlePolyline:
+    """The FE needle of one case, cut at every depth of ``sweep_``: an arc of
+    ``sweep_.arc_length`` through the measured tip deflection, or the case's centre line
+    when it gives one."""
     if case.centre_line_csv is not None:
         try:
             vertices = read_centre_line(case.centre_line_csv)
-            return NeedlePolyline(
-                case.diameter, tuple(map(tuple, vertices)), tuple(cfg.sweep.depths)
-            )
+            return NeedlePolyline(case.diameter, tuple(map(tuple, vertices)), tuple(sweep_.depths))
         except ValueError as exc:
             raise ValueError(f"centre_line_csv = {case.centre_line_csv!r}: {exc}") from None
-    radius = arc_radius(
-        cfg.sweep.arc_length, case.arc_tip_deflection, "cases.arc_tip_deflection_mm"
-    )
-    bend = -1 if cfg.sweep.arc_bend == "away" else 1
-    return NeedleArc(case.diameter, radius, bend, tuple(cfg.sweep.depths))
+    radius = arc_radius(sweep_.arc_length, case.arc_tip_deflection, "cases.arc_tip_deflection_mm")
+    bend = -1 if sweep_.arc_bend == "away" else 1
+    return NeedleArc(case.diameter, radius, bend, tuple(sweep_.depths))
 
 
-def _validate(cfg, magnets, needle: NeedleArc | NeedlePolyline, where: str = "") -> None:
+def needle_arc(cfg: Config, case: Case) -> NeedleArc | NeedlePolyline:
+    """:func:`case_needle` of a whole config (its ``[sweep]``)."""
+    return case_needle(cfg.sweep, case)
+
+
+def _validate(
+    fem: FemSettings, magnets, needle: NeedleArc | NeedlePolyline, where: str = ""
+) -> None:
     """Every bad input is a one-line ValueError before anything is written."""
     try:
         check_layout(tuple(magnets), needle)
     except ValueError as exc:
         raise ValueError(f"{where}{exc}") from None
-    needle_material(cfg.fem.bh_curve, cfg.fem.linear_mur)
+    needle_material(fem.bh_curve, fem.linear_mur)
 
 
-def validate(cfg) -> None:
+def validate(cfg: Config) -> None:
     """Check everything the FE stage would reject later (centre-line and B-H CSVs, magnets
     overlapping each other or a needle, the air-check layout), as one-line ValueErrors.
 
@@ -94,38 +100,38 @@ def validate(cfg) -> None:
             needle = needle_arc(cfg, case)
         except ValueError as exc:
             raise ValueError(f"cases[{i}].{str(exc).removeprefix('cases.')}") from None
-        _validate(cfg, cfg.magnets, needle, where)
+        _validate(cfg.fem, cfg.magnets, needle, where)
     if cfg.air_check is not None:
-        ac = near_face_air_check(cfg).air_check
+        ac = near_face_air_check(cfg.air_check, cfg.magnets)
         magnets = place_magnets(tuple(cfg.magnets), ac.magnet_offset)
         radius = arc_radius(ac.length, ac.deflection, "air_check.deflection_mm")
-        _validate(cfg, magnets, NeedleArc(ac.diameter, radius, 1, (ac.length,)), "air_check: ")
+        _validate(cfg.fem, magnets, NeedleArc(ac.diameter, radius, 1, (ac.length,)), "air_check: ")
 
 
-def near_face_air_check(cfg):
-    """``cfg`` with ``air_check.magnet_offset`` measured to the magnets' near face (the FE
+def near_face_air_check(air_check: AirCheck, magnets) -> AirCheck:
+    """``air_check`` with ``magnet_offset`` measured to the near face of ``magnets`` (the FE
     stage places magnets by their near face; ``offset_to = "centre"`` is converted)."""
     import dataclasses
 
     from fem import magnets_bounding_box
 
-    ac = cfg.air_check
-    if ac is None or ac.offset_to != "centre":
-        return cfg
-    lo, hi = magnets_bounding_box(cfg.magnets)
-    near_face = ac.magnet_offset - 0.5 * (hi[1] - lo[1])
-    return dataclasses.replace(cfg, air_check=dataclasses.replace(ac, magnet_offset=near_face))
+    if air_check.offset_to != "centre":
+        return air_check
+    lo, hi = magnets_bounding_box(magnets)
+    near_face = air_check.magnet_offset - 0.5 * (hi[1] - lo[1])
+    return dataclasses.replace(air_check, magnet_offset=near_face)
 
 
-def build_mesh(cfg, case, out_path: Path) -> dict:
-    """Mesh one needle diameter (one mesh serves every depth) and write it atomically.
+def build_mesh(magnets, fem: FemSettings, sweep_: Sweep, case: Case, out_path: Path) -> dict:
+    """Mesh one needle diameter (one mesh serves every depth of ``sweep_``) among
+    ``magnets`` and write it atomically.
 
     Returns ``{"nodes", "tets", "seconds", "h_needle_m"}``.
     """
-    needle = needle_arc(cfg, case)
-    _validate(cfg, cfg.magnets, needle)
+    needle = case_needle(sweep_, case)
+    _validate(fem, magnets, needle)
     with atomic_path(out_path) as tmp:
-        return mesh_geometry(tuple(cfg.magnets), needle, cfg.fem, tmp)
+        return mesh_geometry(tuple(magnets), needle, fem, tmp)
 
 
 def _progress(total: int, desc: str):
@@ -134,23 +140,31 @@ def _progress(total: int, desc: str):
     return tqdm(total=total, desc=desc, file=sys.stderr, unit="depth", dynamic_ncols=True)
 
 
-def _is_vtu_depth(cfg, depth: float) -> bool:
-    return any(abs(depth - d) < 1e-9 for d in cfg.fem.vtu_depths)
+def _is_vtu_depth(fem: FemSettings, depth: float) -> bool:
+    return any(abs(depth - d) < 1e-9 for d in fem.vtu_depths)
 
 
-def sweep(cfg, case, mesh_path: Path | None, forces_dir: Path, fields_dir: Path) -> list[dict]:
-    """Solve every depth of ``cfg.sweep.depths`` and write the loads, with the solver of
-    ``cfg.fem.solver``: "fe" on one mesh (warm starts), "wire" (:mod:`fem.wire`, no mesh:
-    ``mesh_path`` is ignored, no fields are written).
+def sweep(
+    magnets,
+    fem: FemSettings,
+    sweep_: Sweep,
+    case: Case,
+    mesh_path: Path | None,
+    forces_dir: Path,
+    fields_dir: Path,
+) -> list[dict]:
+    """Solve every depth of ``sweep_.depths`` among ``magnets`` and write the loads, with the
+    solver of ``fem.solver``: "fe" on one mesh (warm starts), "wire" (:mod:`fem.wire`, no
+    mesh: ``mesh_path`` is ignored, no fields are written).
 
     Writes ``forces_dir/<depth tag>.csv`` per depth (``paths.depth_tag``) and, for the FE and the
-    depths in ``cfg.fem.vtu_depths``, ``fields_dir/<depth tag>.vtu`` (B, H, M in the steel and in
-    the air farther than ``cfg.fem.vtu_radius`` from it). Returns one info dict per depth.
+    depths in ``fem.vtu_depths``, ``fields_dir/<depth tag>.vtu`` (B, H, M in the steel and in
+    the air farther than ``fem.vtu_radius`` from it). Returns one info dict per depth.
     """
-    needle = needle_arc(cfg, case)
-    _validate(cfg, cfg.magnets, needle)
-    if cfg.fem.solver == "wire":
-        return _wire_sweep(cfg, case, needle, forces_dir)
+    needle = case_needle(sweep_, case)
+    _validate(fem, magnets, needle)
+    if fem.solver == "wire":
+        return _wire_sweep(magnets, fem, needle, forces_dir)
     if mesh_path is None:
         raise ValueError("mesh: the FE solver needs a mesh (--mesh)")
     out = []
@@ -159,7 +173,7 @@ def sweep(cfg, case, mesh_path: Path | None, forces_dir: Path, fields_dir: Path)
         # Setup (mesh loading, source field, assembly) and VTU export take as long as
         # several depths: say so on the bar instead of leaving it frozen.
         bar.set_postfix_str("setup: loading the mesh, source field, assembly", refresh=True)
-        study = NeedleStudy(mesh_path, tuple(cfg.magnets), needle, cfg.fem)
+        study = NeedleStudy(mesh_path, tuple(magnets), needle, fem)
         for k, depth in enumerate(needle.cuts):
             t0 = time.perf_counter()
             tag = paths.depth_tag(depth)
@@ -167,10 +181,10 @@ def sweep(cfg, case, mesh_path: Path | None, forces_dir: Path, fields_dir: Path)
             sol = study.solve_cut(k)
             res = study.loads(k, sol)
             write_csv(Path(forces_dir) / f"{tag}.csv", COLUMNS, res.rows())
-            if _is_vtu_depth(cfg, depth):
+            if _is_vtu_depth(fem, depth):
                 bar.set_postfix_str(f"writing fields {tag}.vtu", refresh=True)
                 with atomic_path(Path(fields_dir) / f"{tag}.vtu") as tmp:
-                    study.field_mesh(sol, cfg.fem.vtu_radius).write(str(tmp), compression="lzma")
+                    study.field_mesh(sol, fem.vtu_radius).write(str(tmp), compression="lzma")
             info = dict(res.info, seconds=time.perf_counter() - t0)
             out.append(info)
             bar.set_postfix(newton=sol.iterations, F_mN=f"{info['total_force_N'] * 1e3:.2f}")
@@ -182,14 +196,14 @@ def sweep(cfg, case, mesh_path: Path | None, forces_dir: Path, fields_dir: Path)
     return out
 
 
-def _wire_sweep(cfg, case, needle, forces_dir: Path) -> list[dict]:
+def _wire_sweep(magnets, fem: FemSettings, needle, forces_dir: Path) -> list[dict]:
     from fem import wire
 
-    state = wire.prepare(tuple(cfg.magnets), needle, cfg.fem)
+    state = wire.prepare(tuple(magnets), needle, fem)
     out = []
     for depth in needle.cuts:
         t0 = time.perf_counter()
-        res = wire.solve_depth(None, needle, float(depth), cfg.fem, state=state)
+        res = wire.solve_depth(None, needle, float(depth), fem, state=state)
         write_csv(Path(forces_dir) / f"{paths.depth_tag(depth)}.csv", COLUMNS, res.rows())
         out.append(dict(res.info, seconds=time.perf_counter() - t0))
     if out:
@@ -197,31 +211,31 @@ def _wire_sweep(cfg, case, needle, forces_dir: Path) -> list[dict]:
     return out
 
 
-def air_check_load(cfg, out_csv: Path) -> dict:
-    """The §3.3 in-air check: the wire of ``cfg.air_check`` bent toward the magnet(s), placed
-    ``magnet_offset`` from the needle line; solve and write q(s) like a sweep file.
+def air_check_load(air_check: AirCheck, magnets, fem: FemSettings, out_csv: Path) -> dict:
+    """The §3.3 in-air check: the wire of ``air_check`` bent toward ``magnets``, placed
+    ``magnet_offset`` from the needle line (read as to their near face: see
+    :func:`near_face_air_check`); solve with ``fem`` and write q(s) like a sweep file.
 
     Returns the mesh and solve figures and the total force / base moment (SI).
     """
-    ac = cfg.air_check
-    if ac is None:
-        raise ValueError("air_check: the config has no [air_check] section")
-    magnets = place_magnets(tuple(cfg.magnets), ac.magnet_offset)
+    ac = air_check
+    placed = place_magnets(tuple(magnets), ac.magnet_offset)
     radius = arc_radius(ac.length, ac.deflection, "air_check.deflection_mm")
     needle = NeedleArc(ac.diameter, radius, 1, (ac.length,))
-    _validate(cfg, magnets, needle)
-    if cfg.fem.solver == "wire":
+    _validate(fem, placed, needle)
+    shift = float(placed[0].centre[1] - magnets[0].centre[1])
+    if fem.solver == "wire":
         from fem import wire
 
-        res = wire.solve_depth(magnets, needle, ac.length, cfg.fem)
+        res = wire.solve_depth(placed, needle, ac.length, fem)
         write_csv(out_csv, COLUMNS, res.rows())
         info = dict(res.info, arc_radius_m=radius)
-        info["magnet_shift_y_m"] = float(magnets[0].centre[1] - cfg.magnets[0].centre[1])
+        info["magnet_shift_y_m"] = shift
         return {k: v for k, v in info.items() if not isinstance(v, list | np.ndarray)}
     with tempfile.TemporaryDirectory(prefix="fem-air-") as tmp:
         mesh_path = Path(tmp) / "air_check.msh"
-        minfo = mesh_geometry(magnets, needle, cfg.fem, mesh_path)
-        study = NeedleStudy(mesh_path, magnets, needle, cfg.fem)
+        minfo = mesh_geometry(placed, needle, fem, mesh_path)
+        study = NeedleStudy(mesh_path, placed, needle, fem)
         sol = study.solve_cut(0)
         res = study.loads(0, sol)
     write_csv(out_csv, COLUMNS, res.rows())
@@ -231,6 +245,6 @@ def air_check_load(cfg, out_csv: Path) -> dict:
         mesh_tets=minfo["tets"],
         mesh_seconds=minfo["seconds"],
         arc_radius_m=radius,
-        magnet_shift_y_m=float(magnets[0].centre[1] - cfg.magnets[0].centre[1]),
+        magnet_shift_y_m=shift,
     )
     return {k: v for k, v in info.items() if not isinstance(v, list | np.ndarray)}

@@ -150,8 +150,8 @@ def run_air_check(cfg: Config, out: Path, q_csv: Path) -> dict[str, Any]:
     ac = cfg.air_check
     if ac is None:
         raise ValueError("air_check: the config has no [air_check] section")
-    cfg = fem_stage.near_face_air_check(cfg)
-    info = fem_stage.air_check_load(cfg, q_csv)
+    ac = fem_stage.near_face_air_check(ac, cfg.magnets)
+    info = fem_stage.air_check_load(ac, cfg.magnets, cfg.fem, q_csv)
     s, q, ds = read_force_file(q_csv, ac.length)
     from needle import section
 
@@ -173,7 +173,7 @@ def run_air_check(cfg: Config, out: Path, q_csv: Path) -> dict[str, Any]:
         "error_pct": 100 * (tip - ac.measured) / ac.measured if ac.measured else None,
         "detected_stage": detected.stage,
         "offset_to": ac.offset_to,
-        "near_face_offset_mm": cfg.air_check.magnet_offset * 1e3,
+        "near_face_offset_mm": ac.magnet_offset * 1e3,
         "EI_N_m2": EI,
         # Timings stay out, so that two clean runs write identical bytes.
         "fem": {

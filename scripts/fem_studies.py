@@ -188,7 +188,9 @@ def study_aircheck(cfg, tmp):
 
     ac = cfg.air_check
     out = Path(tmp) / "air.csv"
-    info = fem_stage.air_check_load(cfg, out)
+    info = fem_stage.air_check_load(
+        fem_stage.near_face_air_check(ac, cfg.magnets), cfg.magnets, cfg.fem, out
+    )
     d = np.genfromtxt(out, delimiter=",", names=True)
     s, q, ds = d["s_mm"] * 1e-3, d["q_N_per_m"], d["ds_mm"] * 1e-3
     pl = point_loads(s, q, ds, ac.length)

@@ -3,45 +3,41 @@
 from __future__ import annotations
 
 import dataclasses
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from fem import FemSettings, Magnet
 from pipeline import fem_stage
-from pipeline.config import AirCheck, Case, Sweep, from_table, load_toml
+from pipeline.config import Case, Sweep, from_table, load_toml
 from pipeline.paths import CONFIGS
 
 pytestmark = pytest.mark.slow
 
 
-def _cfg(**fem_overrides):
-    """A stand-in Config built from configs/paper.toml's sections (needle sections not needed)."""
-    raw = load_toml(CONFIGS / "paper.toml")
-    fem = from_table(FemSettings, raw["fem"], "fem")
+RAW = load_toml(CONFIGS / "paper.toml")
+MAGNETS = tuple(from_table(Magnet, t, f"magnets[{i}]") for i, t in enumerate(RAW["magnets"]))
+CASES = tuple(from_table(Case, t, "cases") for t in RAW["cases"])
+SWEEP = from_table(Sweep, {**RAW["sweep"], "depths_mm": [10.0, 20.0]}, "sweep")
+
+
+def _fem(**overrides) -> FemSettings:
+    """configs/paper.toml's [fem] on a tiny mesh (the sections the FE stage uses)."""
+    fem = from_table(FemSettings, RAW["fem"], "fem")
     tiny = {"needle_cells_across": 2.0, "size_growth": 1.0, "size_magnet": 10e-3, "size_far": 20e-3}
-    fem = dataclasses.replace(
-        fem, **{**tiny, "vtu_depths": (0.02,), "vtu_radius": 1e-3, **fem_overrides}
-    )
-    sweep = from_table(Sweep, {**raw["sweep"], "depths_mm": [10.0, 20.0]}, "sweep")
-    return SimpleNamespace(
-        name="test",
-        magnets=tuple(from_table(Magnet, t, f"magnets[{i}]") for i, t in enumerate(raw["magnets"])),
-        fem=fem,
-        cases=tuple(from_table(Case, t, "cases") for t in raw["cases"]),
-        sweep=sweep,
-        air_check=from_table(AirCheck, raw["air_check"], "air_check"),
+    return dataclasses.replace(
+        fem, **{**tiny, "vtu_depths": (0.02,), "vtu_radius": 1e-3, **overrides}
     )
 
 
 def test_mesh_and_sweep_write_load_files(tmp_path):
-    cfg = _cfg()
-    case = cfg.cases[0]
+    case, fem = CASES[0], _fem()
     mesh = tmp_path / "meshes" / "d0.38.msh"
-    info = fem_stage.build_mesh(cfg, case, mesh)
+    info = fem_stage.build_mesh(MAGNETS, fem, SWEEP, case, mesh)
     assert mesh.is_file() and info["nodes"] > 1000
-    rows = fem_stage.sweep(cfg, case, mesh, tmp_path / "forces", tmp_path / "fields")
+    rows = fem_stage.sweep(
+        MAGNETS, fem, SWEEP, case, mesh, tmp_path / "forces", tmp_path / "fields"
+    )
     assert [round(r["depth_mm"]) for r in rows] == [10, 20]
     assert (tmp_path / "fields" / "L020.vtu").is_file()
     for r, name in zip(rows, ("L010.csv", "L020.csv"), strict=True):
@@ -57,12 +53,10 @@ def test_mesh_and_sweep_write_load_files(tmp_path):
 
 
 def test_overlapping_magnet_is_rejected_before_writing(tmp_path):
-    cfg = _cfg()
-    bad = dataclasses.replace(cfg.magnets[0], centre=(0.07, 0.005, 0.0))
-    cfg.magnets = (bad,)
+    bad = dataclasses.replace(MAGNETS[0], centre=(0.07, 0.005, 0.0))
     out = tmp_path / "m.msh"
     with pytest.raises(ValueError, match=r"magnets\[0\]: overlaps the needle") as err:
-        fem_stage.build_mesh(cfg, cfg.cases[0], out)
+        fem_stage.build_mesh((bad,), _fem(), SWEEP, CASES[0], out)
     assert "\n" not in str(err.value)
     assert not out.exists() and not list(tmp_path.iterdir())
 
@@ -70,12 +64,10 @@ def test_overlapping_magnet_is_rejected_before_writing(tmp_path):
 def test_bad_curve_and_arc_are_rejected_before_writing(tmp_path):
     curve = tmp_path / "bad.csv"
     curve.write_text("H_A_per_m,B_T\n0,0\n10,0.5\n20,0.4\n")
-    cfg = _cfg(bh_curve=str(curve))
     out = tmp_path / "m.msh"
     with pytest.raises(ValueError, match="bh_curve"):
-        fem_stage.build_mesh(cfg, cfg.cases[0], out)
-    cfg = _cfg()
-    case = dataclasses.replace(cfg.cases[0], arc_tip_deflection=0.12)
+        fem_stage.build_mesh(MAGNETS, _fem(bh_curve=str(curve)), SWEEP, CASES[0], out)
+    case = dataclasses.replace(CASES[0], arc_tip_deflection=0.12)
     with pytest.raises(ValueError, match="arc_tip_deflection_mm"):
-        fem_stage.build_mesh(cfg, case, out)
+        fem_stage.build_mesh(MAGNETS, _fem(), SWEEP, case, out)
     assert not out.exists()

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -203,18 +202,16 @@ def test_wire_agrees_with_a_coarse_fe(tmp_path):
         fem, needle_cells_across=2.0, size_growth=1.0, size_magnet=10e-3, size_far=20e-3,
         vtu_depths=(1.0,),
     )
-    cfg = SimpleNamespace(
-        name="test",
-        magnets=magnets,
-        fem=fem,
-        cases=tuple(from_table(Case, t, "cases") for t in raw["cases"]),
-        sweep=from_table(Sweep, {**raw["sweep"], "depths_mm": [30.0]}, "sweep"),
+    case = from_table(Case, raw["cases"][0], "cases")
+    sweep = from_table(Sweep, {**raw["sweep"], "depths_mm": [30.0]}, "sweep")
+    fem_stage.build_mesh(magnets, fem, sweep, case, tmp_path / "m.msh")
+    fe = fem_stage.sweep(
+        magnets, fem, sweep, case, tmp_path / "m.msh", tmp_path / "fe", tmp_path / "fields"
     )
-    case = cfg.cases[0]
-    fem_stage.build_mesh(cfg, case, tmp_path / "m.msh")
-    fe = fem_stage.sweep(cfg, case, tmp_path / "m.msh", tmp_path / "fe", tmp_path / "fields")
-    cfg.fem = dataclasses.replace(fem, solver="wire")
-    wi = fem_stage.sweep(cfg, case, None, tmp_path / "wire", tmp_path / "fields_w")
+    wire_fem = dataclasses.replace(fem, solver="wire")
+    wi = fem_stage.sweep(
+        magnets, wire_fem, sweep, case, None, tmp_path / "wire", tmp_path / "fields_w"
+    )
     assert wi[0]["solver"] == "wire" and not (tmp_path / "fields_w").exists()
     cuts = np.linspace(0.0, 0.03, 11)[:-1]
     moments = []
