@@ -21,38 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from fem import FemSettings, Magnet, load_mesh
+from fem import load_mesh
 from fem.assembly import build_problem, steel_block_data, steel_jacobian, subdomain_basis
 from fem.sources import magnet_source
 from pipeline import fem_stage, paths
-from pipeline.config import AirCheck, Case, Sweep, from_table, load_toml
-
-
-@dataclasses.dataclass(frozen=True)
-class FemSections:
-    """The config sections the FE stage takes (read without the needle package)."""
-
-    name: str
-    magnets: tuple[Magnet, ...]
-    fem: FemSettings
-    cases: tuple[Case, ...]
-    sweep: Sweep
-    air_check: AirCheck | None
-
-
-def fem_config(path: Path) -> FemSections:
-    """The FE sections of a config file, each checked by its own dataclass."""
-    raw = load_toml(path)
-    return FemSections(
-        name=raw["name"],
-        magnets=tuple(from_table(Magnet, t, f"magnets[{i}]") for i, t in enumerate(raw["magnets"])),
-        fem=from_table(FemSettings, raw.get("fem", {}), "fem"),
-        cases=tuple(from_table(Case, t, f"cases[{i}]") for i, t in enumerate(raw["cases"])),
-        sweep=from_table(Sweep, raw["sweep"], "sweep"),
-        air_check=from_table(AirCheck, raw["air_check"], "air_check")
-        if "air_check" in raw
-        else None,
-    )
+from pipeline.config import load_config
 
 
 def _best(f, repeat: int = 5) -> float:
@@ -110,7 +83,7 @@ def main() -> None:
     ap.add_argument("--set", action="append", default=[], help="fem override key=value (SI)")
     ap.add_argument("--kernels-only", action="store_true", help="only the kernel timings")
     args = ap.parse_args()
-    cfg = fem_config(args.config)
+    cfg = load_config(args.config)
     if args.depths:
         depths = tuple(float(d) * 1e-3 for d in args.depths.split(","))
         cfg = dataclasses.replace(cfg, sweep=dataclasses.replace(cfg.sweep, depths=depths))

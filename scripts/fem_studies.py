@@ -21,12 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "bench"))
-from bench_fem import fem_config  # noqa: E402
-
 from fem import NeedleArc, arc_radius, mesh_geometry  # noqa: E402
 from fem.study import NeedleStudy  # noqa: E402
 from pipeline import fem_stage, paths  # noqa: E402
+from pipeline.config import load_config  # noqa: E402
 
 IMG = Path(__file__).resolve().parent.parent / "docs" / "img"
 
@@ -221,7 +219,7 @@ def main() -> None:
     ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"))
     ap.add_argument("--forces", type=Path, default=None, help="fig7: folder of L*.csv")
     args = ap.parse_args()
-    cfg = fem_config(args.config)
+    cfg = load_config(args.config)
     with tempfile.TemporaryDirectory() as tmp:
         if args.study == "refine":
             study_refine(cfg, tmp)
