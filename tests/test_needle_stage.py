@@ -9,28 +9,18 @@ import json
 import matplotlib.pyplot as plt
 import pytest
 
-from needle import LoadsError, ModelOptions, Tissue, simulate
+from needle import LoadsError, simulate
 from pipeline import model_stage
-from pipeline.config import Case, Config, Fig10, from_table, load_toml
+from pipeline.config import Config, load_config
 from pipeline.paths import DEFAULT_CONFIG
 
-RAW = load_toml(DEFAULT_CONFIG)
+PAPER = load_config(DEFAULT_CONFIG)
 
 
 def _cfg() -> Config:
-    model = from_table(ModelOptions, RAW["model"], "model")
-    model = dataclasses.replace(model, increment=7.5e-3, n_elements=4)  # coarse: seconds
-    return Config(
-        name="smoke",
-        cases=tuple(from_table(Case, c, f"cases[{i}]") for i, c in enumerate(RAW["cases"])),
-        sweep=None,
-        magnets=(),
-        fem=None,
-        tissue=from_table(Tissue, RAW["tissue"], "tissue"),
-        model=model,
-        air_check=None,
-        fig10=from_table(Fig10, RAW["fig10"], "fig10"),
-    )
+    """configs/paper.toml with a coarse model (seconds)."""
+    model = dataclasses.replace(PAPER.model, increment=7.5e-3, n_elements=4)
+    return dataclasses.replace(PAPER, name="smoke", model=model)
 
 
 def _fits(tmp_path, hi=150.0):
