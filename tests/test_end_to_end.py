@@ -7,6 +7,8 @@ one edit and restores the tree exactly (files and modification times) afterwards
 the tests do not depend on their order.
 """
 
+import csv
+import json
 import os
 import re
 import shutil
@@ -14,6 +16,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import pytest
 
 from pipeline import paths
@@ -128,6 +131,25 @@ def test_make_smoke_runs_the_whole_chain(repo):
     ):
         assert (out / rel).is_file(), rel
     assert (repo / "meshes" / "smoke" / "d0.38.msh").is_file()
+    # content, not presence: the chain carried the config's case and depths through
+    loads = list(csv.DictReader((out / "loads/d0.38.csv").read_text().splitlines()))
+    assert [float(r["depth_mm"]) for r in loads] == [75.0, 150.0]
+    for r in loads:  # the reduction's point loads carry the load's base moment
+        d = float(r["depth_mm"])
+        if r["stage"] == "1":
+            moment = float(r["F_mN"]) * d
+        else:
+            moment = float(r["F1_mN"]) * float(r["X1_mm"]) + float(r["F2_mN"]) * d
+        assert moment == pytest.approx(float(r["M_base_mN_mm"]), rel=1e-4)
+    assert list(json.loads((out / "loads/fits.json").read_text())["diameters"]) == ["0.38"]
+    table1 = list(csv.DictReader((out / "table1.csv").read_text().splitlines()))
+    assert [r["diameter_mm"] for r in table1] == ["0.38"]
+    assert 0 < float(table1[0]["passive_model_mm"]) < 150 and table1[0]["active_model_mm"]
+    prov = json.loads((out / "provenance.json").read_text())
+    assert prov["config_name"] == "smoke" and "table1.csv" in prov["files"]
+    for name in ("fig7", "fig8", "fig9"):
+        img = plt.imread(out / "figures" / f"{name}.png")
+        assert (img[..., :3] < 0.5).mean() > 1e-3, name  # drawn on, not a blank canvas
     leftovers = [p for d in ("results", "meshes", "build") for p in (repo / d).rglob("*.tmp*")]
     assert leftovers == []
 
