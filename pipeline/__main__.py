@@ -140,20 +140,20 @@ def _run(args: argparse.Namespace) -> None:
         )
         figures.fig8(cfg, args.loads, args.loads / "fits.json", args.out / "figures" / "fig8.png")
     elif args.step in ("couple", "couple-fe-check"):
-        from pipeline import coupling
+        from pipeline import coupling_check, coupling_outputs
 
         def say(line: str) -> None:
             print(line, file=sys.stderr)
 
         t0 = time.perf_counter()
         if args.step == "couple":
-            variants = coupling.write_coupled_outputs(cfg, args.out, progress=say)
+            variants = coupling_outputs.write_coupled_outputs(cfg, args.out, progress=say)
             for mode in ("point_loads", "distributed"):
                 for r in variants[mode]:
                     say(f"d{r.diameter * 1e3:.2f} {mode}: {r.status} after {r.iterations} "
                         f"iterations ({r.reason})")
         else:
-            coupling.fe_check(cfg, args.out, progress=say)
+            coupling_check.fe_check(cfg, args.out, progress=say)
         say(f"{args.step}: {time.perf_counter() - t0:.1f} s")
     elif args.step == "air-check":
         res = stages.run_air_check(cfg, args.out, args.out.with_name("air_check_q.csv"))

@@ -21,8 +21,10 @@ history. Nothing is returned as a number that the loop did not converge to.
 
 The model's coordinate x is taken as arc length (the beam is inextensible): the centre
 line of a shape v(s) is y(s) = v(s), x(s) = ∫ √(1 − v′²) ds, so the tip deflection is the
-model's and the length is the depth. This module is orchestration only: ``fem`` and
-``needle`` do not import each other. SI units throughout.
+model's and the length is the depth. This module is the loop only (its tables in
+:mod:`pipeline.coupling_outputs`, its figures in :mod:`pipeline.coupling_figures`, the
+FE check of its shapes in :mod:`pipeline.coupling_check`); ``fem`` and ``needle`` do not
+import each other. SI units throughout.
 """
 
 from __future__ import annotations
@@ -52,8 +54,10 @@ __all__ = [
     "arc_loads",
     "centre_line",
     "default_solver",
+    "fe_solver",
     "loads_actuation",
     "run_coupled",
+    "solve_all",
 ]
 
 STATUSES = ("converged", "snapped", "not_converged")
@@ -183,7 +187,7 @@ def loads_actuation(cfg, case, results: Sequence[DepthResult], mode: str):
     return needle.fits_from_document(doc, case.diameter, "coupling fits")
 
 
-def _solve_all(solver: Solver, diameter: float, lines, depths) -> list[DepthResult]:
+def solve_all(solver: Solver, diameter: float, lines, depths) -> list[DepthResult]:
     return [
         solver(NeedlePolyline(diameter, tuple(map(tuple, line)), (float(L),)), float(L))
         for line, L in zip(lines, depths, strict=True)
@@ -315,7 +319,7 @@ def _run_case(cfg, case, solver: Solver, mode: str, progress) -> CoupledResult:
         if hit is not None:
             return done("snapped", f"iteration {k - 1}: the needle runs into the magnet ({hit})")
         try:
-            loads = _solve_all(solver, case.diameter, lines, depths)
+            loads = solve_all(solver, case.diameter, lines, depths)
         except ValueError as exc:
             if type(exc).__name__ != "WireError":
                 raise
@@ -359,265 +363,3 @@ def _run_case(cfg, case, solver: Solver, mode: str, progress) -> CoupledResult:
     return done("not_converged",
                 f"tip deflection still moved {np.max(history[-1].change) * 1e3:.3g} mm after "
                 f"{co.max_iterations} iterations{trend}")
-
-
-# ----------------------------------------------------------------- outputs ---
-
-COUPLING_COLUMNS = ("iteration", "diameter_mm", "depth_mm", "tip_deflection_mm", "change_mm")
-COMPARISON_COLUMNS = (
-    "variant",
-    "diameter_mm",
-    "active_model_mm",
-    "active_exp_mm",
-    "active_err_pct",
-    "status",
-    "iterations",
-)
-#: (name, coupling mode, loads mode) of the variants compared in comparison.csv.
-VARIANTS = (
-    ("measured_arc+point_loads", "measured_arc", "point_loads"),
-    ("self_consistent+point_loads", "self_consistent", "point_loads"),
-    ("self_consistent+distributed", "self_consistent", "distributed"),
-)
-
-
-def _measured_arc(cfg, solver: Solver, case) -> needle.InsertionResult | None:
-    if case.arc_tip_deflection is None:
-        return None
-    act = loads_actuation(cfg, case, arc_loads(cfg, case, solver), "point_loads")
-    return needle.simulate(case.diameter, case.insertion_force, cfg.tissue, cfg.model,
-                           actuation=act, bevel_sign=cfg.model.bevel_sign)
-
-
-def run_variants(cfg, solver: Solver | None = None, progress=None) -> dict:
-    """Every variant of :data:`VARIANTS` for every case: ``{"measured_arc": [result or None
-    per case], "point_loads": [CoupledResult], "distributed": [CoupledResult]}``."""
-    solver = default_solver(cfg) if solver is None else solver
-    out = {"measured_arc": [_measured_arc(cfg, solver, c) for c in cfg.cases]}
-    for mode in ("point_loads", "distributed"):
-        out[mode] = run_coupled(cfg, solver, mode, progress=progress)
-    return out
-
-
-def _bevel(cfg, v: float | None) -> float | None:
-    """Signed +y (m) → mm in the bevel direction (as Table 1); None stays None."""
-    return None if v is None else v * cfg.model.bevel_sign * 1e3
-
-
-def _err(exp_mm: float | None, model_mm: float | None) -> float | None:
-    """(experiment − model)/experiment · 100, as Table 1 (the model stage's rule)."""
-    from pipeline.model_stage import _err as table1_err
-
-    return table1_err(exp_mm, model_mm)
-
-
-def comparison_rows(cfg, variants: dict) -> list[list]:
-    rows = []
-    for name, _, loads in VARIANTS:
-        for k, case in enumerate(cfg.cases):
-            exp = None if case.active_exp is None else case.active_exp * 1e3
-            if loads == "point_loads" and name.startswith("measured"):
-                res = variants["measured_arc"][k]
-                model = None if res is None else _bevel(cfg, float(res.tip_deflection[-1]))
-                status = "no_measurement" if res is None else "measured_arc"
-                iters = None
-            else:
-                r = variants[loads][k]
-                model, status, iters = _bevel(cfg, r.tip_deflection), r.status, r.iterations
-            rows.append([name, case.diameter * 1e3, model, exp, _err(exp, model), status, iters])
-    return rows
-
-
-def coupling_rows(cfg, results: Sequence[CoupledResult]) -> list[list]:
-    rows = []
-    for r in results:
-        for h in r.history:
-            for L, tip, ch in zip(h.depths, h.tip_deflection, h.change, strict=True):
-                rows.append([h.iteration, r.diameter * 1e3, L * 1e3, _bevel(cfg, float(tip)),
-                             None if math.isnan(ch) else ch * 1e3])
-    return rows
-
-
-def table1_rows(cfg, results: Sequence[CoupledResult]) -> list[list]:
-    """Table 1 (the model stage's columns) with the active column from the coupled loop:
-    blank unless it converged."""
-    rows = []
-    for case, r in zip(cfg.cases, results, strict=True):
-        pm = _bevel(cfg, float(r.passive.tip_deflection[-1]))
-        am = _bevel(cfg, r.tip_deflection)
-        pe = None if case.passive_exp is None else case.passive_exp * 1e3
-        ae = None if case.active_exp is None else case.active_exp * 1e3
-        rows.append([case.diameter * 1e3, case.insertion_force * 1e3, cfg.model.cut_angle,
-                     pe, pm, _err(pe, pm), ae, am, _err(ae, am)])
-    return rows
-
-
-def _round(v: float, digits: int = 6) -> float:
-    return float(f"{v:.{digits}g}")
-
-
-def summary(cfg, variants: dict) -> dict:
-    """What each coupled run did, for ``coupled.json`` (mm, no timings)."""
-    out = {}
-    for mode in ("point_loads", "distributed"):
-        out[mode] = {
-            f"{r.diameter * 1e3:.2f}": {
-                "status": r.status,
-                "reason": r.reason,
-                "iterations": r.iterations,
-                "active_model_mm": _bevel(cfg, r.tip_deflection),
-                "final_tip_per_iteration_mm": [
-                    _round(_bevel(cfg, h.final_tip)) for h in r.history
-                ],
-                "relaxation_per_iteration": [
-                    None if math.isnan(h.relaxation) else _round(h.relaxation)
-                    for h in r.history
-                ],
-            }
-            for r in variants[mode]
-        }
-    return out
-
-
-def write_coupled_outputs(cfg, out_dir: Path, solver: Solver | None = None,
-                          progress=None) -> dict:
-    """The coupled step: table1.csv, coupling.csv, comparison.csv, coupled.json and
-    figures/coupling_iterations.png, figures/coupled_shapes.png in ``out_dir``.
-
-    table1.csv and coupling.csv are the config's own variant (self-consistent with
-    ``[loads] mode``); comparison.csv has all three of :data:`VARIANTS`. Everything is
-    computed before anything is written. Returns the variants' results.
-    """
-    from pipeline.io import write_csv, write_json
-    from pipeline.model_stage import TABLE1_COLUMNS
-    from pipeline.stages import _significant
-
-    out_dir = Path(out_dir)
-    variants = run_variants(cfg, solver, progress)
-    own = variants[cfg.loads.mode]
-    table = table1_rows(cfg, own)
-    hist = coupling_rows(cfg, own)
-    comp = comparison_rows(cfg, variants)
-    doc = _significant({"config_variant": f"self_consistent+{cfg.loads.mode}",
-                        "tolerance_mm": cfg.coupling.tolerance * 1e3,
-                        "runs": summary(cfg, variants)})
-    write_csv(out_dir / "table1.csv", TABLE1_COLUMNS, table)
-    write_csv(out_dir / "coupling.csv", COUPLING_COLUMNS, hist)
-    write_csv(out_dir / "comparison.csv", COMPARISON_COLUMNS, comp)
-    write_json(out_dir / "coupled.json", doc)
-    _plot_iterations(cfg, variants, out_dir / "figures" / "coupling_iterations.png")
-    _plot_shapes(cfg, variants, out_dir / "figures" / "coupled_shapes.png")
-    return variants
-
-
-_MARK = {"converged": "o", "snapped": "x", "not_converged": "s"}
-
-
-def _plot_iterations(cfg, variants: dict, path: Path) -> None:
-    from matplotlib.ticker import MaxNLocator
-
-    from pipeline.plotting import SINGLE, save, subplots
-
-    fig, ax = subplots(width=SINGLE, aspect=0.8)
-    for k, case in enumerate(cfg.cases):
-        for mode, ls in (("point_loads", "-"), ("distributed", "--")):
-            r = variants[mode][k]
-            it = [h.iteration for h in r.history]
-            tip = [_bevel(cfg, h.final_tip) for h in r.history]
-            label = f"{case.diameter * 1e3:.2f} mm, {mode.replace('_', ' ')}"
-            ax.plot(it, tip, ls, color=f"C{k}", label=label)
-            ax.plot(it[-1], tip[-1], _MARK[r.status], color=f"C{k}", mfc="none", ms=6)
-        if case.active_exp is not None:
-            ax.axhline(case.active_exp * 1e3, color=f"C{k}", lw=0.6, ls=":")
-    for status, m in _MARK.items():
-        ax.plot([], [], m, color="k", mfc="none", label=status.replace("_", " "))
-    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    ax.set_xlabel("iteration (0 = passive)")
-    ax.set_ylabel("tip deflection at full depth (mm, bevel side)")
-    ax.set_title("self-consistent coupling (dotted: experiment)")
-    ax.legend(fontsize=5.5)
-    save(fig, path)
-
-
-def _plot_shapes(cfg, variants: dict, path: Path) -> None:
-    from matplotlib.patches import Rectangle
-
-    from fem import magnets_bounding_box
-    from pipeline.plotting import DOUBLE, save, subplots
-
-    lo, hi = magnets_bounding_box(cfg.magnets)
-    n = len(cfg.cases)
-    fig, axes = subplots(1, n, width=DOUBLE, aspect=0.32, sharey=True, squeeze=False)
-    for k, (ax, case) in enumerate(zip(axes[0], cfg.cases, strict=True)):
-        passive = variants["point_loads"][k].passive
-        curves = [("passive", passive, "k", "-")]
-        if variants["measured_arc"][k] is not None:
-            curves.append(("measured arc, point loads", variants["measured_arc"][k], "C0", "-"))
-        for mode, color in (("point_loads", "C1"), ("distributed", "C2")):
-            r = variants[mode][k]
-            if r.insertion is not None:
-                label = f"self-consistent, {mode.replace('_', ' ')} ({r.status.replace('_', ' ')})"
-                curves.append((label, r.insertion, color, "--" if r.status != "converged" else "-"))
-        for label, res, color, ls in curves:
-            x, v = res.sample(151)
-            ax.plot(x * 1e3, v * 1e3, ls, color=color, label=label)
-        if case.active_exp is not None:
-            ax.plot(cfg.model.depth * 1e3, cfg.model.bevel_sign * case.active_exp * 1e3, "o",
-                    mfc="none", color="C0", label="active, experiment")
-        for m in cfg.magnets:  # the magnets' x-y outline (bounding box)
-            mlo, mhi = (b * 1e3 for b in m.bounding_box())
-            ax.add_patch(Rectangle((mlo[0], mlo[1]), mhi[0] - mlo[0], mhi[1] - mlo[1],
-                                   color="0.8", lw=0, zorder=0))
-        ax.set_ylim(top=lo[1] * 1e3 + 12)
-        ax.set_title(f"{case.diameter * 1e3:.2f} mm (grey: magnet)")
-        ax.set_xlabel("x (mm)")
-    axes[0][0].set_ylabel("v (mm, +y toward magnet)")
-    axes[0][-1].legend(fontsize=5.5)
-    save(fig, path)
-
-
-def _base_moment(res: DepthResult) -> float:
-    """Moment of the load about the base (N·m), tip point load included."""
-    s, ds, cols = res.table()
-    return float(np.sum(cols["q_N_per_m"] * ds * s))
-
-
-def fe_check(cfg, out: Path, progress=None) -> dict:
-    """Run the coupled loop's last centre lines (config's variant) through the 3-D FE once.
-
-    For every diameter: the loads the solver of ``[fem] solver`` gave on the last shapes
-    handed to it (at convergence: the fixed point) against the FE's on the same shapes, each
-    fed to the model; writes ``out`` (JSON, mm) with the active tip deflections and their
-    difference. Slow: one mesh and one nonlinear solve per depth.
-    """
-    from pipeline.io import write_json
-    from pipeline.stages import _significant
-
-    mode = cfg.loads.mode
-    results = run_coupled(cfg, loads_mode=mode, progress=progress)
-    fe = fe_solver(tuple(cfg.magnets), cfg.fem)
-    doc = {"variant": f"self_consistent+{mode}", "solver": getattr(cfg.fem, "solver", "fe"),
-           "diameters": {}}
-    for case, r in zip(cfg.cases, results, strict=True):
-        entry = {"status": r.status, "shapes_from_iteration": r.iterations}
-        if r.loads:
-            fe_loads = _solve_all(fe, case.diameter, r.centre_lines, cfg.sweep.depths)
-            tips = {}
-            for name, loads in (("solver", r.loads), ("fe", fe_loads)):
-                act = loads_actuation(cfg, case, loads, mode)
-                res = needle.simulate(case.diameter, case.insertion_force, cfg.tissue,
-                                      cfg.model, actuation=act, bevel_sign=cfg.model.bevel_sign)
-                tips[name] = _bevel(cfg, float(res.tip_deflection[-1]))
-            moment = [_base_moment(x) for x in (r.loads[-1], fe_loads[-1])]
-            entry.update(
-                active_solver_mm=tips["solver"],
-                active_fe_mm=tips["fe"],
-                difference_mm=tips["solver"] - tips["fe"],
-                base_moment_deepest_solver_mN_mm=moment[0] * 1e6,
-                base_moment_deepest_fe_mN_mm=moment[1] * 1e6,
-            )
-            if progress is not None:
-                progress(f"FE check d{case.diameter * 1e3:.2f}: {entry}")
-        doc["diameters"][f"{case.diameter * 1e3:.2f}"] = entry
-    write_json(out, _significant(doc))
-    return doc

@@ -20,7 +20,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from pipeline import coupling, paths  # noqa: E402
+from pipeline import coupling_outputs, paths  # noqa: E402
 from pipeline.config import load_config  # noqa: E402
 
 
@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     out = paths.results_dir(name)
     t0 = time.process_time()
-    variants = coupling.write_coupled_outputs(cfg, out, progress=print)
+    variants = coupling_outputs.write_coupled_outputs(cfg, out, progress=print)
     for mode in ("point_loads", "distributed"):
         for r in variants[mode]:
             print(f"d{r.diameter * 1e3:.2f} {mode}: {r.status}, {r.iterations} iterations")

@@ -13,7 +13,7 @@ import pytest
 
 import needle
 from fem.study import DepthResult
-from pipeline import coupling, paths
+from pipeline import coupling, coupling_outputs, paths
 from pipeline.config import ConfigError, build_config, load_config, load_toml
 
 DEPTHS = (0.03, 0.06, 0.09, 0.12, 0.15)
@@ -155,13 +155,14 @@ def test_coupled_outputs(tmp_path):
     from pipeline.io import read_columns
 
     cfg = _cfg()
-    coupling.write_coupled_outputs(cfg, tmp_path, Fixed())
+    coupling_outputs.write_coupled_outputs(cfg, tmp_path, Fixed())
     comp = (tmp_path / "comparison.csv").read_text().splitlines()
-    assert comp[0] == ",".join(coupling.COMPARISON_COLUMNS) and len(comp) == 4
+    assert comp[0] == ",".join(coupling_outputs.COMPARISON_COLUMNS) and len(comp) == 4
     rows = [r.split(",") for r in comp[1:]]
-    assert [r[0] for r in rows] == [v[0] for v in coupling.VARIANTS]
+    assert [r[0] for r in rows] == [v[0] for v in coupling_outputs.VARIANTS]
     assert rows[0][2] == rows[1][2] and rows[1][5] == "converged" and rows[1][6] == "2"
-    hist = read_columns(tmp_path / "coupling.csv", coupling.COUPLING_COLUMNS, allow_nan=True)
+    hist = read_columns(tmp_path / "coupling.csv", coupling_outputs.COUPLING_COLUMNS,
+                        allow_nan=True)
     assert set(hist["iteration"]) == {0.0, 1.0, 2.0}
     np.testing.assert_array_equal(hist["change_mm"][hist["iteration"] == 2], 0.0)
     t1 = (tmp_path / "table1.csv").read_text().splitlines()
