@@ -16,6 +16,10 @@ its fixed context (resolved base config, fits bytes) and the sample's input valu
 killed study rerun recomputes nothing finished and a code or config change recomputes
 everything. The analysis reads the evaluations in sample order: a parallel run writes
 the same bytes as a serial one.
+
+This module is the runner (sampling, the cache, the Dask execution, writing the study);
+the study file is read by :mod:`pipeline.study_file`, analysed by
+:mod:`pipeline.study_analysis` and drawn by :mod:`pipeline.study_figures`.
 """
 
 from __future__ import annotations
@@ -26,198 +30,28 @@ import math
 import os
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from pipeline import paths
-from pipeline.config import ConfigError, load_toml
 from pipeline.io import write_csv, write_json
-from pipeline.study_models import MODELS, Model, model_code_hash
+from pipeline.study_analysis import (
+    BANDS_COLUMNS,
+    CONVERGENCE_COLUMNS,
+    MEASURE_COLUMNS,
+    MORRIS_COLUMNS,
+    analyse_bands,
+    analyse_convergence,
+    analyse_measure_next,
+    analyse_morris,
+)
+from pipeline.study_file import Study, load_study
+from pipeline.study_models import model_code_hash
 
-__all__ = ["Study", "StudyInput", "load_study", "run", "sample"]
-
-METHODS = {
-    "morris": {"trajectories": None, "levels": 4, "seed": None},
-    "bands": {"samples": None, "seed": None},
-}
-DISTRIBUTIONS = ("uniform", "loguniform", "normal")
-_INPUT_KEYS = {"name", "range", "reason", "distribution", "mean", "sd"}
-_TOP_KEYS = {"name", "method", "model", "inputs", "reference"}
-#: percentiles of the band (%)
-BAND = (5.0, 50.0, 95.0)
-
-
-@dataclass(frozen=True)
-class StudyInput:
-    """One sampled input: its range (input units), distribution and why."""
-
-    name: str
-    low: float
-    high: float
-    reason: str
-    distribution: str = "uniform"
-    mean: float | None = None
-    sd: float | None = None
-
-    def salib(self) -> tuple[list[float], str]:
-        """(bounds, dist) in SALib's problem format; a normal is truncated to the range."""
-        if self.distribution == "normal":
-            return [self.low, self.high, self.mean, self.sd], "truncnorm"
-        if self.distribution == "loguniform":
-            return [self.low, self.high], "logunif"
-        return [self.low, self.high], "unif"
-
-
-@dataclass(frozen=True)
-class Study:
-    """A validated study file."""
-
-    name: str
-    path: Path
-    method: str
-    settings: dict[str, Any]  # the method's settings (trajectories, levels, samples, seed)
-    model: Model
-    model_settings: dict[str, Any]
-    inputs: tuple[StudyInput, ...]
-    reference: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def names(self) -> list[str]:
-        return [i.name for i in self.inputs]
-
-    def problem(self) -> dict[str, Any]:
-        """SALib's problem dict."""
-        bounds, dists = zip(*(i.salib() for i in self.inputs), strict=True)
-        return {"num_vars": len(self.inputs), "names": self.names, "bounds": list(bounds),
-                "dists": list(dists)}
-
-
-# ------------------------------------------------------------- study files ---
-
-
-def _number(where: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ConfigError(f"{where} = {value!r}: must be a finite number")
-    return float(value)
-
-
-def _integer(where: str, value: Any, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise ConfigError(f"{where} = {value!r}: must be an integer >= {low}")
-    return value
-
-
-def _input(model: Model, i: int, raw: Any, method: str) -> StudyInput:
-    where = f"inputs[{i}]"
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{where}: must be a table [[inputs]]")
-    unknown = sorted(set(raw) - _INPUT_KEYS)
-    if unknown:
-        raise ConfigError(f"{where}.{unknown[0]}: unknown key (allowed: "
-                          f"{', '.join(sorted(_INPUT_KEYS))})")
-    name = raw.get("name")
-    if name not in model.inputs:
-        raise ConfigError(f"{where}.name = {name!r}: unknown input of model {model.name!r} "
-                          f"(known: {', '.join(model.inputs)})")
-    where = f"inputs[{i}] ({name})"
-    reason = raw.get("reason")
-    if not isinstance(reason, str) or not reason.strip():
-        raise ConfigError(f"{where}.reason: required: say why the range is what it is")
-    rng = raw.get("range")
-    if not (isinstance(rng, list) and len(rng) == 2):
-        raise ConfigError(f"{where}.range: needs [low, high]")
-    low, high = (_number(f"{where}.range", v) for v in rng)
-    if not low < high:
-        raise ConfigError(f"{where}.range = [{low:g}, {high:g}]: empty or inverted "
-                          "(need low < high)")
-    lo_ok, hi_ok = model.inputs[name]
-    if not (lo_ok < low and high < hi_ok):
-        raise ConfigError(f"{where}.range = [{low:g}, {high:g}]: must lie inside "
-                          f"({lo_ok:g}, {hi_ok:g}) for model {model.name!r}")
-    dist = raw.get("distribution", "uniform")
-    if dist not in DISTRIBUTIONS:
-        raise ConfigError(f"{where}.distribution = {dist!r}: must be one of "
-                          f"{', '.join(map(repr, DISTRIBUTIONS))}")
-    if method == "morris" and dist != "uniform":
-        raise ConfigError(f"{where}.distribution = {dist!r}: Morris screening samples the "
-                          "range uniformly (use method 'bands' for distributions)")
-    if dist == "loguniform" and low <= 0:
-        raise ConfigError(f"{where}.range = [{low:g}, {high:g}]: a log-uniform input needs "
-                          "low > 0")
-    mean = sd = None
-    if dist == "normal":
-        mean = _number(f"{where}.mean", raw.get("mean"))
-        sd = _number(f"{where}.sd", raw.get("sd"))
-        if sd <= 0:
-            raise ConfigError(f"{where}.sd = {sd:g}: must be > 0")
-        if not low <= mean <= high:
-            raise ConfigError(f"{where}.mean = {mean:g}: must lie in range [{low:g}, {high:g}]")
-    elif "mean" in raw or "sd" in raw:
-        raise ConfigError(f"{where}: mean/sd are for distribution = 'normal' only")
-    return StudyInput(name, low, high, reason.strip(), dist, mean, sd)
-
-
-def parse_study(raw: dict[str, Any], path: Path) -> Study:
-    """Validate a parsed study file; every problem is a one-line ConfigError."""
-    unknown = sorted(set(raw) - _TOP_KEYS)
-    if unknown:
-        raise ConfigError(f"{unknown[0]}: unknown key (allowed: {', '.join(sorted(_TOP_KEYS))})")
-    name = raw.get("name")
-    if not (isinstance(name, str) and name.replace("-", "").replace("_", "").isalnum()):
-        raise ConfigError(f"name = {name!r}: must be a string of letters, digits, '-' or '_'")
-    meth = raw.get("method")
-    if not isinstance(meth, dict):
-        raise ConfigError("method: required table [method] is missing")
-    method = meth.get("name")
-    if method not in METHODS:
-        raise ConfigError(f"method.name = {method!r}: unknown method (known: "
-                          f"{', '.join(map(repr, METHODS))})")
-    allowed = METHODS[method]
-    extra = sorted(set(meth) - set(allowed) - {"name"})
-    if extra:
-        raise ConfigError(f"method.{extra[0]}: unknown key for {method!r} (allowed: "
-                          f"{', '.join(allowed)})")
-    settings = {}
-    for key, default in allowed.items():
-        if key not in meth and default is None:
-            raise ConfigError(f"method.{key}: required for method {method!r}")
-        low = 0 if key == "seed" else 2
-        settings[key] = _integer(f"method.{key}", meth.get(key, default), low)
-    mod = raw.get("model")
-    if not isinstance(mod, dict):
-        raise ConfigError("model: required table [model] is missing")
-    model = MODELS.get(mod.get("name"))
-    if model is None:
-        raise ConfigError(f"model.name = {mod.get('name')!r}: unknown model (known: "
-                          f"{', '.join(map(repr, MODELS))})")
-    extra = sorted(set(mod) - set(model.settings) - {"name"})
-    if extra:
-        raise ConfigError(f"model.{extra[0]}: unknown key for model {model.name!r} (allowed: "
-                          f"{', '.join(model.settings)})")
-    model_settings = {k: mod.get(k, v) for k, v in model.settings.items()}
-    items = raw.get("inputs")
-    if not isinstance(items, list) or not items:
-        raise ConfigError("inputs: needs at least one [[inputs]] table")
-    inputs = tuple(_input(model, i, r, method) for i, r in enumerate(items))
-    names = [i.name for i in inputs]
-    dup = next((n for n in names if names.count(n) > 1), None)
-    if dup:
-        raise ConfigError(f"inputs: {dup!r} is given twice")
-    if method == "morris" and len(inputs) < 2:
-        raise ConfigError("inputs: Morris screening needs at least two inputs")
-    reference = raw.get("reference", {})
-    if not isinstance(reference, dict):
-        raise ConfigError("reference: must be a table [reference]")
-    return Study(name, path, method, settings, model, model_settings, inputs, reference)
-
-
-def load_study(path: str | Path) -> Study:
-    """Read and validate a study file (docs/studies.md)."""
-    path = Path(path)
-    return parse_study(load_toml(path), path)
+__all__ = ["RunInfo", "cache_key", "evaluate_all", "load_study", "main", "run", "sample"]
 
 
 # ---------------------------------------------------------------- sampling ---
@@ -390,13 +224,6 @@ def _dask_map(study: Study, context: dict, rows: list[dict], todo: list[int], wo
             cluster.close()
 
 
-# ---------------------------------------------------------------- analyses ---
-
-
-def _outputs_matrix(results: list[dict[str, float]], name: str) -> np.ndarray:
-    return np.array([r[name] for r in results], float)
-
-
 def write_samples(study: Study, X: np.ndarray, results: list[dict[str, float]],
                   out_dir: Path) -> None:
     """samples.csv: every evaluation, inputs and outputs, in sample order."""
@@ -405,96 +232,6 @@ def write_samples(study: Study, X: np.ndarray, results: list[dict[str, float]],
             enumerate(zip(X, results, strict=True))]
     write_csv(out_dir / "samples.csv", ["index", *study.names, *outs], rows)
 
-
-def analyse_morris(study: Study, X: np.ndarray, results: list[dict[str, float]],
-                   targets: list[tuple[float, str, float | None]]) -> list[list[Any]]:
-    """Rows of morris.csv: input, diameter_mm, mu_star_mm, sigma_mm, mu_mm, mu_star_conf_mm.
-
-    Elementary effects per unit of the normalised range (SALib's convention): for an input
-    acting linearly, μ* is the change of the tip deflection across the input's whole range.
-    """
-    from SALib.analyze import morris
-
-    rows = []
-    for d_mm, name, _ in targets:
-        Y = _outputs_matrix(results, name)
-        Si = morris.analyze(study.problem(), X, Y, num_levels=study.settings["levels"],
-                            seed=study.settings["seed"])
-        for k, inp in enumerate(study.names):
-            rows.append([inp, d_mm, float(Si["mu_star"][k]), float(Si["sigma"][k]),
-                         float(Si["mu"][k]), float(Si["mu_star_conf"][k])])
-    return rows
-
-
-MORRIS_COLUMNS = ("input", "diameter_mm", "mu_star_mm", "sigma_mm", "mu_mm", "mu_star_conf_mm")
-BANDS_COLUMNS = ("diameter_mm", "p05_mm", "p50_mm", "p95_mm", "prob_magnet_side",
-                 "active_exp_mm", "exp_inside_band")
-CONVERGENCE_COLUMNS = ("diameter_mm", "n_samples", "p05_mm", "p50_mm", "p95_mm",
-                       "band_width_mm", "prob_magnet_side")
-MEASURE_COLUMNS = ("input", "diameter_mm", "S1", "S1_conf", "band_width_mm",
-                   "band_width_if_known_mm", "band_reduction_pct")
-
-
-def band(y: np.ndarray) -> tuple[float, float, float, float]:
-    """(p05, p50, p95, fraction < 0) of tip deflections y (+ bevel side, − magnet side)."""
-    p = np.percentile(y, BAND)
-    return float(p[0]), float(p[1]), float(p[2]), float(np.mean(y < 0))
-
-
-def analyse_bands(targets, results) -> list[list[Any]]:
-    rows = []
-    for d_mm, name, exp in targets:
-        p05, p50, p95, magnet = band(_outputs_matrix(results, name))
-        inside = None if exp is None else ("true" if p05 <= exp <= p95 else "false")
-        rows.append([d_mm, p05, p50, p95, magnet, exp, inside])
-    return rows
-
-
-def convergence_counts(n: int) -> list[int]:
-    """Sample counts at which the band is recomputed: 50, 100, 200, ... and n."""
-    counts = [c for c in (25, 50, 100, 200, 300, 400, 500, 750, 1000, 1500, 2000) if c < n]
-    return [*counts, n]
-
-
-def analyse_convergence(targets, results) -> list[list[Any]]:
-    """The band from the first n samples, for growing n."""
-    rows = []
-    for d_mm, name, _ in targets:
-        y = _outputs_matrix(results, name)
-        for n in convergence_counts(len(y)):
-            p05, p50, p95, magnet = band(y[:n])
-            rows.append([d_mm, n, p05, p50, p95, p95 - p05, magnet])
-    return rows
-
-
-def conditional_band_width(x: np.ndarray, y: np.ndarray, bins: int = 10) -> float:
-    """Mean 5–95 % band width of y within equal-count bins of x: the band left if x were known."""
-    order = np.argsort(x, kind="stable")
-    widths = []
-    for part in np.array_split(order, bins):
-        p = np.percentile(y[part], (BAND[0], BAND[2]))
-        widths.append(p[1] - p[0])
-    return float(np.mean(widths))
-
-
-def analyse_measure_next(study: Study, X: np.ndarray, targets, results) -> list[list[Any]]:
-    """Which input, known exactly, narrows the band most: first-order indices (SALib RBD-FAST
-    on the given sample: the expected fraction of variance removed by knowing the input) and
-    the band width left within equal-count bins of the input."""
-    from SALib.analyze import rbd_fast
-
-    rows = []
-    for d_mm, name, _ in targets:
-        y = _outputs_matrix(results, name)
-        if np.ptp(y) == 0:
-            continue
-        Si = rbd_fast.analyze(study.problem(), X, y, seed=study.settings["seed"])
-        p05, _, p95, _ = band(y)
-        for k, inp in enumerate(study.names):
-            w = conditional_band_width(X[:, k], y)
-            rows.append([inp, d_mm, float(Si["S1"][k]), float(Si["S1_conf"][k]), p95 - p05, w,
-                         100 * (1 - w / (p95 - p05)) if p95 > p05 else 0.0])
-    return rows
 
 
 # ---------------------------------------------------------------- the run ---

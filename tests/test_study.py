@@ -15,8 +15,9 @@ import numpy as np
 import pytest
 from scipy.stats import norm
 
-from pipeline import paths, study
+from pipeline import paths, study, study_analysis
 from pipeline.__main__ import main as cli
+from pipeline.config import ConfigError
 
 TOY_MORRIS = """
 name = "toy_morris"
@@ -165,7 +166,7 @@ def test_needle_model_range_outside_what_the_model_accepts(tmp_path):
     text = text.replace("coefficients = [3.0, 2.0, 1.0, 0.0]\ninteraction = 0.5\nsleep_s = 0\n",
                         "")
     text = text.replace('name = "x1"\nrange = [0.0, 1.0]', 'name = "nu_T"\nrange = [0.3, 0.5]')
-    with pytest.raises(study.ConfigError, match=r"nu_T.*must lie inside"):
+    with pytest.raises(ConfigError, match=r"nu_T.*must lie inside"):
         study.load_study(write(tmp_path, text))
 
 
@@ -173,7 +174,7 @@ def test_band_percentiles_of_a_known_distribution(tmp_path):
     n = 400
     out, _ = run(write(tmp_path, TOY_BANDS.format(n=n, seed=7)), tmp_path, "b")
     header, row = (out / "active_bands.csv").read_text().splitlines()
-    assert header == ",".join(study.BANDS_COLUMNS)
+    assert header == ",".join(study_analysis.BANDS_COLUMNS)
     _, p05, p50, p95, magnet, exp, inside = row.split(",")
     for p, got in ((0.05, p05), (0.5, p50), (0.95, p95)):
         true = norm.ppf(p, MEAN, SD)
