@@ -173,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
 
         return tissue_main(argv[1:])
     if argv[:1] == ["design"]:
-        from pipeline.design import main as design_main
+        from pipeline.design_cli import main as design_main
 
         return design_main(argv[1:])
     args = _parser().parse_args(argv)

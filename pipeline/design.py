@@ -14,20 +14,17 @@ then ``scipy.optimize.brentq`` on the first sampled bracket. A target outside th
 range, or one that falls on a jump of the response, is a one-line :class:`DesignError`
 giving the reachable range; nothing is written then.
 
-Writes ``<results>/design/<stem>.json`` (the printed object) and ``<stem>.png`` (+ PDF):
-the designed shape against the passive one. SI units inside; the JSON is in mm and mN.
+The command line is :mod:`pipeline.design_cli`: it writes ``<results>/design/<stem>.json``
+(the printed object) and ``<stem>.png`` (+ PDF, :mod:`pipeline.design_figures`): the
+designed shape against the passive one. SI units inside; the record is in mm and mN.
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
-import json
 import math
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -35,12 +32,10 @@ from scipy.optimize import brentq
 
 import needle
 from pipeline import paths
-from pipeline.io import write_json
-from pipeline.plotting import SINGLE, save, subplots
 
 __all__ = ["DesignError", "Solve1D", "design_actuator", "design_magnet", "placed_magnets",
            "reduce_results", "solve_target", "wire_arc_results",
-           "wire_point_loads", "write_design"]
+           "public", "wire_point_loads"]
 
 #: Sample points on the bounds before the root-find (both end points included).
 SAMPLES = 9
@@ -213,34 +208,6 @@ def design_actuator(cfg, diameter: float, target: float, *, distance: float | No
     }
 
 
-def write_design(record: dict, out_dir: Path, label: str) -> tuple[Path, Path]:
-    """Write ``<stem>.json`` (the public record) and ``<stem>.png`` (+ PDF) in ``out_dir``.
-
-    record : from a design function (its "_stem", "_bevel_sign" and "_runs" entries are
-    internal); label : legend text of the designed shape. Returns (json path, png path).
-    """
-    out_dir = Path(out_dir)
-    runs = record["_runs"]
-    fig, ax = subplots(width=SINGLE, aspect=0.6)
-    for key, text, ls in (("passive", "passive", "--"), ("designed", label, "-")):
-        x, v = runs[key].sample(151)
-        ax.plot(x * 1e3, v * 1e3, ls, label=text)
-    ax.plot([x[-1] * 1e3], [record["_bevel_sign"] * record["target_tip_mm"]], "o", mfc="none",
-            color="k", label="target")
-    for xl in record.get("_load_x", ()):
-        ax.plot([xl * 1e3], [float(runs["designed"].shape(np.array([xl]))[0]) * 1e3], "v",
-                color="C1", label="actuator load")
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("v (mm, +y toward magnet)")
-    ax.set_title(f"{record['diameter_mm']:.2f} mm needle, config {record['config']}")
-    ax.legend(loc="best")
-    png = out_dir / f"{record['_stem']}.png"
-    js = out_dir / f"{record['_stem']}.json"
-    save(fig, png)
-    write_json(js, public(record))
-    return js, png
-
-
 def public(record: dict) -> dict:
     """The record as printed and written (no internal runs)."""
     return {k: v for k, v in record.items() if not k.startswith("_")}
@@ -377,70 +344,3 @@ def design_magnet(cfg, diameter: float, target: float, vary: str,
         "_bevel_sign": s,
         "_runs": {"passive": passive, "designed": designed},
     }
-
-
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m pipeline design",
-                                description=__doc__.splitlines()[0])
-    tools = p.add_subparsers(dest="tool", required=True)
-    a = tools.add_parser("actuator", help="force or distance of one actuator load (Fig. 10)")
-    a.add_argument("--config", type=Path, default=paths.DEFAULT_CONFIG, help="study config (TOML)")
-    a.add_argument("--diameter-mm", type=float, required=True)
-    a.add_argument("--target-tip-mm", type=float, required=True,
-                   help="tip deflection at the final depth, bevel direction positive")
-    a.add_argument("--distance-from-tip-mm", type=float, help="given: find the force")
-    a.add_argument("--force-mN", type=float, help="given (magnitude): find the distance")
-    a.add_argument("--toward", choices=("bevel", "magnet"), default="bevel",
-                   help="direction of the load (default: bevel, as in Fig. 10)")
-    a.add_argument("--bounds", type=float, nargs=2, metavar=("LO", "HI"),
-                   help="bounds of the unknown (mN or mm; default 0 100 mN or 0 to the depth)")
-    a.add_argument("--out", type=Path, help="output folder (default results/<config>/design)")
-    m = tools.add_parser("magnet", help="placement of the (first) magnet, wire solver")
-    m.add_argument("--config", type=Path, default=paths.DEFAULT_CONFIG, help="study config (TOML)")
-    m.add_argument("--diameter-mm", type=float, required=True)
-    m.add_argument("--target-tip-mm", type=float, required=True,
-                   help="active tip deflection at the final depth, bevel direction positive")
-    m.add_argument("--vary", choices=("offset_mm", "x_mm"), required=True,
-                   help="near-face distance from the needle line, or near-edge x")
-    m.add_argument("--bounds", type=float, nargs=2, metavar=("LO", "HI"), required=True,
-                   help="bounds of the varied coordinate (mm)")
-    m.add_argument("--coupling", choices=("measured_arc", "self_consistent"),
-                   help="needle shape for the loads (default: the config's [coupling] mode)")
-    m.add_argument("--out", type=Path, help="output folder (default results/<config>/design)")
-    return p
-
-
-def run(cfg, args: argparse.Namespace) -> dict:
-    """Run one design tool: compute, then write the JSON object and its figure, then print it."""
-    mm = 1e-3  # mm -> m and mN -> N alike
-    bounds = None if args.bounds is None else (args.bounds[0] * mm, args.bounds[1] * mm)
-    if args.tool == "actuator":
-        record = design_actuator(
-            cfg, args.diameter_mm * mm, args.target_tip_mm * mm,
-            distance=None if args.distance_from_tip_mm is None else args.distance_from_tip_mm * mm,
-            force=None if args.force_mN is None else args.force_mN * mm,
-            toward=args.toward, bounds=bounds)
-        label = (f"{record['force_mN']:.3g} mN toward the {record['toward']}, "
-                 f"{record['distance_from_tip_mm']:.3g} mm from the tip")
-    else:
-        record = design_magnet(cfg, args.diameter_mm * mm, args.target_tip_mm * mm, args.vary,
-                               bounds, coupling=args.coupling)
-        label = f"active, magnet {args.vary.removesuffix('_mm')} = {record[args.vary]:.4g} mm"
-    out = args.out or paths.results_dir(cfg.name) / "design"
-    write_design(record, out, label)
-    print(json.dumps(public(record), sort_keys=True))
-    return record
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m pipeline design ...``: a bad request or an unreachable target is a one-line
-    message on stderr and exit code 2, with nothing written."""
-    from pipeline.config import load_config
-
-    args = _parser().parse_args(argv)
-    try:
-        run(load_config(args.config), args)
-    except (ValueError, FileNotFoundError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    return 0

@@ -18,7 +18,6 @@ with the parameters that made it.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import sys
 from pathlib import Path
@@ -35,69 +34,19 @@ from tissue import (
     rupture_toughness,
 )
 from tissue.recovery import RECOVERY_COLUMNS, recovery_table
+from tissue.report import (
+    indentation_json,
+    indentation_truth,
+    insertion_truth,
+    paper_check,
+    toughness_json,
+)
 
 __all__ = ["main"]
 
 MM = 1e-3
 MN = 1e-3
 KPA = 1e3
-
-#: Units in which each result field is reported: (suffix, SI per unit).
-_IND_UNITS = {
-    "E": ("kPa", KPA),
-    "reduced_modulus": ("kPa", KPA),
-    "indenter_radius": ("mm", MM),
-    "contact_offset": ("mm", MM),
-    "baseline": ("N", 1.0),
-    "h_max": ("mm", MM),
-    "P_max": ("N", 1.0),
-    "stiffness": ("N_per_m", 1.0),
-    "contact_depth": ("mm", MM),
-    "contact_radius": ("mm", MM),
-    "contact_area": ("mm2", MM**2),
-    "fit_depth_range": ("mm", MM),
-    "unload_poly": ("SI", 1.0),
-}
-_TOUGH_UNITS = {
-    "gc": ("N_per_m", 1.0),
-    "g1": ("J", 1.0),
-    "g2": ("J", 1.0),
-    "area": ("mm2", MM**2),
-    "cut_width": ("mm", MM),
-    "sample_length": ("mm", MM),
-    "baseline": ("N", 1.0),
-    "noise": ("N", 1.0),
-    "contact": ("mm", MM),
-    "exit": ("mm", MM),
-    "plateau_start": ("mm", MM),
-    "plateau_end": ("mm", MM),
-    "plateau_force": ("N", 1.0),
-    "friction_per_length": ("N_per_m", 1.0),
-    "gc_intercept": ("N_per_m", 1.0),
-    "friction_slope": ("N_per_m", 1.0),
-    "peak_force": ("N", 1.0),
-    "peak_displacement": ("mm", MM),
-}
-
-
-def _to_json(result, units: dict) -> dict:
-    """A result dataclass as a dict whose keys carry their unit (``E_kPa``)."""
-    out = {}
-    for f in dataclasses.fields(result):
-        value = getattr(result, f.name)
-        if f.name in units:
-            suffix, scale = units[f.name]
-            key = f"{f.name}_{suffix}"
-            if isinstance(value, tuple):
-                value = [v / scale for v in value]
-            else:
-                value = value / scale
-        else:
-            key = f.name
-        if isinstance(value, float) and not math.isfinite(value):
-            value = None
-        out[key] = value
-    return out
 
 
 # -------------------------------------------------------------- commands ---
@@ -124,33 +73,14 @@ def _cmd_synth_indentation(a) -> int:
 
 def _write_indentation(rec, out: Path) -> None:
     write_csv(out, ["depth_mm", "force_N"], zip(rec.depth / MM, rec.force, strict=True))
-    write_json(
-        _truth_path(out),
-        {
-            "E_kPa": rec.E / KPA,
-            "poisson": rec.poisson,
-            "indenter_diameter_mm": 2 * rec.indenter_radius / MM,
-            "contact_offset_mm": rec.contact_offset / MM,
-            "depth_max_mm": rec.depth_max / MM,
-            "model": rec.model,
-        },
-    )
+    write_json(_truth_path(out), indentation_truth(rec))
 
 
 def _write_insertion(rec, out: Path) -> None:
     write_csv(
         out, ["displacement_mm", "force_N"], zip(rec.displacement / MM, rec.force, strict=True)
     )
-    write_json(
-        _truth_path(out),
-        {
-            "gc_N_per_m": rec.gc,
-            "cut_width_mm": rec.cut_width / MM,
-            "sample_length_mm": rec.sample_length / MM,
-            "friction_per_length_N_per_m": rec.friction_per_length,
-            "contact_offset_mm": rec.contact_offset / MM,
-        },
-    )
+    write_json(_truth_path(out), insertion_truth(rec))
 
 
 def _cmd_synth_insertion(a) -> int:
@@ -200,7 +130,7 @@ def _cmd_modulus(a) -> int:
         contact=None if a.contact_mm is None else a.contact_mm * MM,
         drop_nan=a.drop_nan,
     )
-    out = _to_json(res, _IND_UNITS) | {"record": str(a.record)}
+    out = indentation_json(res) | {"record": str(a.record)}
     if a.out:
         write_json(a.out, out)
     if a.plot:
@@ -233,7 +163,7 @@ def _cmd_toughness(a) -> int:
         sort=a.sort,
         drop_nan=a.drop_nan,
     )
-    out = _to_json(res, _TOUGH_UNITS) | {"record": str(a.record)}
+    out = toughness_json(res) | {"record": str(a.record)}
     if a.out:
         write_json(a.out, out)
     if a.plot:
@@ -249,51 +179,17 @@ def _cmd_toughness(a) -> int:
 def _cmd_paper_check(a) -> int:
     spec = _load_spec(a.config)
     outdir = Path(a.outdir)
-    ind = indentation_record(
-        spec.modulus,
-        spec.poisson,
-        indenter_diameter=spec.indenter_diameter,
-        depth_max=spec.indentation_depth,
-        noise=spec.indentation_noise,
-        hysteresis=spec.hysteresis,
-        seed=spec.seed,
-    )
-    ins = insertion_record(
-        spec.toughness,
-        spec.needle_diameter,
-        spec.sample_length,
-        spec.friction_per_length,
-        noise=spec.insertion_noise,
-        seed=spec.seed,
-    )
+    check = paper_check(spec)
+    ind, ins, r_ind, r_ins = check.indentation, check.insertion, check.modulus, check.toughness
     _write_indentation(ind, outdir / "tissue-indentation.csv")
     _write_insertion(ins, outdir / "tissue-insertion.csv")
-    r_ind = oliver_pharr(
-        ind.depth, ind.force, poisson=spec.poisson, indenter_diameter=spec.indenter_diameter
-    )
-    r_ins = rupture_toughness(
-        ins.displacement,
-        ins.force,
-        sample_length=spec.sample_length,
-        needle_diameter=spec.needle_diameter,
-    )
     plot_indentation(
         ind.depth, ind.force, r_ind, outdir / "tissue-indentation.png", pdf=not a.no_pdf
     )
     plot_insertion(
         ins.displacement, ins.force, r_ins, outdir / "tissue-insertion.png", pdf=not a.no_pdf
     )
-    summary = {
-        "E_true_kPa": spec.modulus / KPA,
-        "E_recovered_kPa": r_ind.E / KPA,
-        "E_error": r_ind.E / spec.modulus - 1.0,
-        "gc_true_N_per_m": spec.toughness,
-        "gc_recovered_N_per_m": r_ins.gc,
-        "gc_error": r_ins.gc / spec.toughness - 1.0,
-        "indentation": _to_json(r_ind, _IND_UNITS),
-        "toughness": _to_json(r_ins, _TOUGH_UNITS),
-        "config": str(a.config),
-    }
+    summary = check.summary(spec) | {"config": str(a.config)}
     write_json(outdir / "tissue-check.json", summary)
     print(
         f"E: true {spec.modulus / KPA:.2f} kPa, recovered {r_ind.E / KPA:.3f} kPa "

@@ -8,7 +8,7 @@ import json
 import pytest
 
 import needle
-from pipeline import design
+from pipeline import design, design_cli
 from pipeline.config import load_config
 from pipeline.paths import DEFAULT_CONFIG
 
@@ -70,7 +70,7 @@ BASE = ["actuator", "--config", str(DEFAULT_CONFIG), "--diameter-mm", "0.38"]
 ])
 def test_bad_requests_are_one_line_errors_and_write_nothing(tmp_path, capsys, extra, match):
     out = tmp_path / "design"
-    assert design.main(BASE + extra + ["--out", str(out)]) == 2
+    assert design_cli.main(BASE + extra + ["--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("error: ") and "\n" not in err
     assert match in err
@@ -79,7 +79,7 @@ def test_bad_requests_are_one_line_errors_and_write_nothing(tmp_path, capsys, ex
 
 def test_cli_prints_and_writes_the_design(tmp_path, capsys):
     out = tmp_path / "design"
-    assert design.main(BASE + ["--target-tip-mm", "50", "--distance-from-tip-mm", "10",
+    assert design_cli.main(BASE + ["--target-tip-mm", "50", "--distance-from-tip-mm", "10",
                                "--out", str(out)]) == 0
     printed = json.loads(capsys.readouterr().out)
     assert {"force_mN", "distance_from_tip_mm", "target_tip_mm", "achieved_tip_mm",
@@ -135,7 +135,7 @@ MAG = ["magnet", "--config", str(DEFAULT_CONFIG), "--target-tip-mm", "20", "--va
 ])
 def test_bad_magnet_requests_are_one_line_errors(tmp_path, capsys, extra, match):
     out = tmp_path / "design"
-    assert design.main(MAG + extra + ["--out", str(out)]) == 2
+    assert design_cli.main(MAG + extra + ["--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("error: ") and "\n" not in err and match in err
     assert not out.exists()

@@ -4,7 +4,9 @@
   load–unload record by Oliver–Pharr;
 * :mod:`tissue.toughness`: rupture toughness G_c from a needle insertion force
   record through a sample shorter than the insertion (Eqs. 15–17);
-* :mod:`tissue.synthetic`: records with known answers for tests and demos.
+* :mod:`tissue.synthetic`: records with known answers for tests and demos;
+* :mod:`tissue.recovery`, :mod:`tissue.report`: how well both chains recover known
+  values, and the results as unit-suffixed reports.
 
 Why a package of its own and not part of ``needle/``: these tools characterise
 a material from measured records, they simulate no needle.  Their outputs (E,
