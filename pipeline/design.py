@@ -34,7 +34,7 @@ import needle
 from pipeline import paths
 
 __all__ = ["DesignError", "Solve1D", "design_actuator", "design_magnet", "placed_magnets",
-           "reduce_results", "solve_target", "wire_arc_results",
+           "solve_target", "wire_arc_results",
            "public", "wire_point_loads"]
 
 #: Sample points on the bounds before the root-find (both end points included).
@@ -216,14 +216,6 @@ def public(record: dict) -> dict:
 # ------------------------------------------------------------ magnet placement ---
 
 
-def reduce_results(cfg, results) -> tuple[list, float | None]:
-    """Point loads and switch depth (m) of one diameter from in-memory ``fem.study.DepthResult``s
-    (the same reduction as ``python -m pipeline loads`` applies to the load files)."""
-    from pipeline.reduce import depth_samples, reduce_sweep
-
-    return reduce_sweep(depth_samples(results), cfg.loads.stage_moment_tol, cfg.loads.end_zone)
-
-
 def _wire():
     try:
         from fem import wire
@@ -248,6 +240,8 @@ def wire_arc_results(cfg, case, magnets) -> list:
 def wire_point_loads(cfg, case, magnets) -> tuple[list, float | None]:
     """Point loads and switch depth (m) of one case for ``magnets`` (:func:`wire_arc_results`
     reduced as ``python -m pipeline loads`` does)."""
+    from pipeline.coupling import reduce_results
+
     return reduce_results(cfg, wire_arc_results(cfg, case, magnets))
 
 
@@ -299,7 +293,12 @@ def design_magnet(cfg, diameter: float, target: float, vary: str,
     runs: dict[float, Any] = {}
 
     def tip(value: float) -> float:
-        from pipeline.coupling import default_solver, loads_actuation, run_coupled
+        from pipeline.coupling import (
+            default_solver,
+            loads_actuation,
+            reduce_results,
+            run_coupled,
+        )
 
         magnets = placed_magnets(cfg, vary, value)
         try:

@@ -174,22 +174,6 @@ def active_tips(cfg, tissue, opts, loads) -> dict[str, float]:
     return out
 
 
-def fit_loads(cfg, diameter: float, samples) -> Any:
-    """``needle.FitLoads`` of one diameter from its load distributions, the way the pipeline
-    makes fits.json: :func:`pipeline.reduce.reduce_sweep` to point loads, then
-    :func:`pipeline.fits.fit_diameter` (the ``[loads]`` options of ``cfg``).
-
-    samples : [(depth m, s m (n,), q N/m (n,), ds m (n,) or None)] in increasing depth.
-    """
-    from needle.loads import fits_from_document
-    from pipeline.fits import fits_of_loads
-    from pipeline.reduce import reduce_sweep
-
-    loads, _ = reduce_sweep(samples, cfg.loads.stage_moment_tol, cfg.loads.end_zone)
-    doc = fits_of_loads(loads, diameter, cfg.loads)
-    return fits_from_document(doc, diameter)
-
-
 def steel_curve(js: float, chi0: float) -> Any:
     """``fem.SteelCurve`` of the Langevin law with saturation ``js`` (T) and initial
     susceptibility ``chi0``, built in memory by the same function that wrote the shipped
@@ -285,6 +269,7 @@ def wire_loads(ctx: dict, x: dict) -> list:
     """Per case of ``ctx["cfg"]``: the fitted point loads (``needle.FitLoads``) of the
     wire solver with the sample's magnet datums and B–H curve."""
     from fem import wire
+    from pipeline.coupling import fit_samples
     from pipeline.fem_stage import needle_arc
     from pipeline.reduce import depth_samples
 
@@ -305,7 +290,7 @@ def wire_loads(ctx: dict, x: dict) -> list:
         arc = needle_arc(cfg, case)
         state = wire.prepare(magnets, arc, fem, material, field=field)
         results = [wire.solve_depth(None, arc, float(d), fem, state=state) for d in arc.cuts]
-        out.append(fit_loads(cfg, case.diameter, depth_samples(results)))
+        out.append(fit_samples(cfg, case.diameter, depth_samples(results)))
     return out
 
 
@@ -323,7 +308,8 @@ WIRE = Model(
     evaluate=_wire_evaluate,
     targets=_needle_targets,
     code=(*NEEDLE.code, "scripts/fem_make_bh_curve.py", "pipeline/plane_field.py",
-          "pipeline/fem_stage.py", "pipeline/reduce.py", "pipeline/fits.py", *_FEM_CODE),
+          "pipeline/coupling.py", "pipeline/fem_stage.py", "pipeline/reduce.py",
+          "pipeline/fits.py", *_FEM_CODE),
     about="wire-solver loads on the measured arc -> reduction -> fits -> needle model",
 )
 

@@ -243,16 +243,16 @@ def test_in_memory_fits_match_the_pipeline_files(tmp_path):
     fits.json. Both must give the same actuation (to the CSVs' 6 significant digits)."""
     import needle
     from pipeline.config import load_config
+    from pipeline.coupling import fit_samples
     from pipeline.fits import LOADS_COLUMNS, loads_rows
     from pipeline.io import write_csv
     from pipeline.reduce import reduce_sweep
     from pipeline.stages import run_fits
-    from pipeline.study_models import fit_loads
 
     cfg = load_config(paths.DEFAULT_CONFIG)
     d = cfg.cases[0].diameter
     samples = _synthetic_sweep([k * 0.01 for k in range(1, 16)])
-    mem = fit_loads(cfg, d, samples)
+    mem = fit_samples(cfg, d, samples)
     loads, switch = reduce_sweep(samples, cfg.loads.stage_moment_tol, cfg.loads.end_zone)
     assert 0.06 < switch <= 0.08  # both stages are exercised
     csv = tmp_path / f"{paths.diameter_tag(d)}.csv"
