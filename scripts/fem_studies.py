@@ -192,7 +192,7 @@ def study_aircheck(cfg, tmp):
     d = np.genfromtxt(out, delimiter=",", names=True)
     s, q, ds = d["s_mm"] * 1e-3, d["q_N_per_m"], d["ds_mm"] * 1e-3
     pl = point_loads(s, q, ds, ac.length)
-    E = 190e9  # paper §3 (spring steel); the lead's run uses cfg.model
+    E = 190e9  # paper §3 (spring steel); the pipeline's model stage uses cfg.model
     EI = E * math.pi * ac.diameter**4 / 64
     L = ac.length
     w = sum(f * a**2 * (3 * L - a) / (6 * EI) for f, a in zip(q * ds, s, strict=True))

@@ -1,4 +1,4 @@
-"""Identify the magnet's unstated datums from the paper's FE description only (issue 12.2).
+"""Identify the magnet's unstated datums from the paper's FE description only.
 
 The paper places its N42 block "20 mm from the point of insertion" and "14 mm" off the
 needle without saying which face or edge these distances reach, and shows no drawing of the
