@@ -91,7 +91,7 @@ $(TISSUE_OUT)/recovery.csv: configs/paper.toml $(TISSUE_CODE) | $(INSTALLED)
 sensitivity bands: | $(INSTALLED)
 	$(RUN) study --config configs/studies/$@.toml
 
-# The design tool (pipeline/design.py): change DESIGN_ARGS for another request.
+# The design tool (pipeline/design.py, CLI pipeline/design_cli.py): change DESIGN_ARGS for another request.
 DESIGN_ARGS ?= actuator --diameter-mm 0.38 --target-tip-mm 50 --distance-from-tip-mm 10
 design: $(INSTALLED)
 	$(RUN) design $(DESIGN_ARGS) --config $(CONFIG)
