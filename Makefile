@@ -166,7 +166,8 @@ ifeq ($(COUPLING),self_consistent)
 # iterated) writes every table and figure; no meshes, sweep files, fits or model step.
 COUPLED_OUT := $(OUT)/table1.csv $(OUT)/coupling.csv $(OUT)/comparison.csv $(OUT)/coupled.json \
                $(OUT)/figures/coupling_iterations.png $(OUT)/figures/coupled_shapes.png
-COUPLE_CODE := $(FEM_CODE) $(MODEL_CODE) pipeline/coupling.py pipeline/coupling_outputs.py \
+COUPLE_CODE := $(FEM_CODE) $(MODEL_CODE) pipeline/coupling.py pipeline/actuation.py \
+               pipeline/coupling_outputs.py \
                pipeline/coupling_figures.py pipeline/coupling_check.py
 
 $(COUPLED_OUT) &: $(STAMPS)/couple.json $(COUPLE_CODE) | $(INSTALLED)

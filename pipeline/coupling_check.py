@@ -14,7 +14,8 @@ import numpy as np
 
 import needle
 from fem.study import DepthResult
-from pipeline.coupling import fe_solver, loads_actuation, run_coupled, solve_all
+from pipeline.actuation import loads_actuation
+from pipeline.coupling import fe_solver, run_coupled, solve_all
 from pipeline.coupling_outputs import bevel_mm
 
 __all__ = ["fe_check"]

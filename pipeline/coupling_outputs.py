@@ -14,12 +14,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import needle
+from pipeline.actuation import loads_actuation
 from pipeline.coupling import (
     CoupledResult,
     Solver,
     arc_loads,
     default_solver,
-    loads_actuation,
     run_coupled,
 )
 

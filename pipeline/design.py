@@ -240,7 +240,7 @@ def wire_arc_results(cfg, case, magnets) -> list:
 def wire_point_loads(cfg, case, magnets) -> tuple[list, float | None]:
     """Point loads and switch depth (m) of one case for ``magnets`` (:func:`wire_arc_results`
     reduced as ``python -m pipeline loads`` does)."""
-    from pipeline.coupling import reduce_results
+    from pipeline.actuation import reduce_results
 
     return reduce_results(cfg, wire_arc_results(cfg, case, magnets))
 
@@ -293,12 +293,8 @@ def design_magnet(cfg, diameter: float, target: float, vary: str,
     runs: dict[float, Any] = {}
 
     def tip(value: float) -> float:
-        from pipeline.coupling import (
-            default_solver,
-            loads_actuation,
-            reduce_results,
-            run_coupled,
-        )
+        from pipeline.actuation import loads_actuation, reduce_results
+        from pipeline.coupling import default_solver, run_coupled
 
         magnets = placed_magnets(cfg, vary, value)
         try:

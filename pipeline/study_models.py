@@ -269,7 +269,7 @@ def wire_loads(ctx: dict, x: dict) -> list:
     """Per case of ``ctx["cfg"]``: the fitted point loads (``needle.FitLoads``) of the
     wire solver with the sample's magnet datums and B–H curve."""
     from fem import wire
-    from pipeline.coupling import fit_samples
+    from pipeline.actuation import fit_samples
     from pipeline.fem_stage import needle_arc
     from pipeline.reduce import depth_samples
 
@@ -308,7 +308,7 @@ WIRE = Model(
     evaluate=_wire_evaluate,
     targets=_needle_targets,
     code=(*NEEDLE.code, "scripts/fem_make_bh_curve.py", "pipeline/plane_field.py",
-          "pipeline/coupling.py", "pipeline/fem_stage.py", "pipeline/reduce.py",
+          "pipeline/actuation.py", "pipeline/fem_stage.py", "pipeline/reduce.py",
           "pipeline/fits.py", *_FEM_CODE),
     about="wire-solver loads on the measured arc -> reduction -> fits -> needle model",
 )

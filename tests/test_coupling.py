@@ -13,7 +13,7 @@ import pytest
 
 import needle
 from fem.study import DepthResult
-from pipeline import coupling, coupling_outputs, paths
+from pipeline import actuation, coupling, coupling_outputs, paths
 from pipeline.config import ConfigError, build_config, load_config, load_toml
 
 DEPTHS = (0.03, 0.06, 0.09, 0.12, 0.15)
@@ -81,7 +81,7 @@ def test_shape_independent_loads_one_iteration(mode):
     cfg = _cfg()
     case = cfg.cases[0]
     res = coupling.run_coupled(cfg, Fixed(), loads_mode=mode)[0]
-    arc = coupling.loads_actuation(cfg, case, coupling.arc_loads(cfg, case, Fixed()), mode)
+    arc = actuation.loads_actuation(cfg, case, coupling.arc_loads(cfg, case, Fixed()), mode)
     ref = needle.simulate(case.diameter, case.insertion_force, cfg.tissue, cfg.model,
                           actuation=arc)
     assert res.status == "converged" and res.iterations == 2

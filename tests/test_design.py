@@ -100,7 +100,7 @@ SMOKE = dataclasses.replace(SMOKE, sweep=dataclasses.replace(SMOKE.sweep, depths
 
 
 def _active_tip(cfg, vary, value):
-    from pipeline.coupling import loads_actuation
+    from pipeline.actuation import loads_actuation
 
     case = cfg.cases[0]
     results = design.wire_arc_results(cfg, case, design.placed_magnets(cfg, vary, value))

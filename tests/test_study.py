@@ -242,8 +242,8 @@ def test_in_memory_fits_match_the_pipeline_files(tmp_path):
     """The wire evaluation reduces and fits in memory; the make path writes loads CSVs and
     fits.json. Both must give the same actuation (to the CSVs' 6 significant digits)."""
     import needle
+    from pipeline.actuation import fit_samples
     from pipeline.config import load_config
-    from pipeline.coupling import fit_samples
     from pipeline.fits import LOADS_COLUMNS, loads_rows
     from pipeline.io import write_csv
     from pipeline.reduce import reduce_sweep
