@@ -91,7 +91,7 @@ $(TISSUE_OUT)/recovery.csv: configs/paper.toml $(TISSUE_CODE) | $(INSTALLED)
 sensitivity bands: | $(INSTALLED)
 	$(RUN) study --config configs/studies/$@.toml
 
-# The design tool (pipeline/design.py): change DESIGN_ARGS for another request.
+# The design tool (pipeline/design.py, CLI pipeline/design_cli.py): change DESIGN_ARGS for another request.
 DESIGN_ARGS ?= actuator --diameter-mm 0.38 --target-tip-mm 50 --distance-from-tip-mm 10
 design: $(INSTALLED)
 	$(RUN) design $(DESIGN_ARGS) --config $(CONFIG)
@@ -167,7 +167,9 @@ ifeq ($(COUPLING),self_consistent)
 # iterated) writes every table and figure; no meshes, sweep files, fits or model step.
 COUPLED_OUT := $(OUT)/table1.csv $(OUT)/coupling.csv $(OUT)/comparison.csv $(OUT)/coupled.json \
                $(OUT)/figures/coupling_iterations.png $(OUT)/figures/coupled_shapes.png
-COUPLE_CODE := $(FEM_CODE) $(MODEL_CODE) pipeline/coupling.py pipeline/reduce.py pipeline/fits.py
+COUPLE_CODE := $(FEM_CODE) $(MODEL_CODE) pipeline/coupling.py pipeline/actuation.py \
+               pipeline/coupling_outputs.py \
+               pipeline/coupling_figures.py pipeline/coupling_check.py
 
 $(COUPLED_OUT) &: $(STAMPS)/couple.json $(COUPLE_CODE) | $(INSTALLED)
 	$(RUN) couple --config $(CONFIG) --out $(OUT)

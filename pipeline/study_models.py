@@ -22,7 +22,6 @@ of studies; this module is glue, like the rest of pipeline/.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import hashlib
 import math
 import time
@@ -30,6 +29,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from pipeline.plane_field import PLANE_SPACING, PlaneField
 
 __all__ = ["MODELS", "Model", "evaluate", "model_code_hash"]
 
@@ -173,22 +174,6 @@ def active_tips(cfg, tissue, opts, loads) -> dict[str, float]:
     return out
 
 
-def fit_loads(cfg, diameter: float, samples) -> Any:
-    """``needle.FitLoads`` of one diameter from its load distributions, the way the pipeline
-    makes fits.json: :func:`pipeline.reduce.reduce_sweep` to point loads, then
-    :func:`pipeline.fits.fit_diameter` (the ``[loads]`` options of ``cfg``).
-
-    samples : [(depth m, s m (n,), q N/m (n,), ds m (n,) or None)] in increasing depth.
-    """
-    from needle.loads import fits_from_document
-    from pipeline.fits import fits_of_loads
-    from pipeline.reduce import reduce_sweep
-
-    loads, _ = reduce_sweep(samples, cfg.loads.stage_moment_tol, cfg.loads.end_zone)
-    doc = fits_of_loads(loads, diameter, cfg.loads)
-    return fits_from_document(doc, diameter)
-
-
 def steel_curve(js: float, chi0: float) -> Any:
     """``fem.SteelCurve`` of the Langevin law with saturation ``js`` (T) and initial
     susceptibility ``chi0``, built in memory by the same function that wrote the shipped
@@ -238,6 +223,10 @@ NEEDLE = Model(
 # sample's datums: the field of a moved magnet at a point is the field of the unmoved one
 # at the point moved back.
 
+#: every module of fem/ (the wire solver reaches most of them through fem/__init__.py)
+_FEM_CODE = tuple(sorted(f"fem/{p.name}"
+                         for p in (Path(__file__).resolve().parents[1] / "fem").glob("*.py")))
+
 _WIRE_INPUTS = {
     **_NEEDLE_INPUTS,
     "magnet_x_mm": (-_INF, _INF),
@@ -246,58 +235,6 @@ _WIRE_INPUTS = {
     "chi0": (0.0, 1e5),
 }
 
-
-#: Grid spacing (m) of the tabulated source field in the needle's plane: bicubic
-#: interpolation on it is within 1e-4 of the exact field (tests/test_study.py).
-PLANE_SPACING = 1.5e-3
-
-
-@dataclass(frozen=True)
-class PlaneField:
-    """The magnets' H and ∇H tabulated on a grid of the needle's plane z = 0 and
-    interpolated by bicubic splines; ``delta`` (m) translates the magnets.
-
-    x, y : (nx,), (ny,) m; values : (nx, ny, 12), H (A/m) then ∇H (A/m², row-major).
-    The exact field is tabulated once per study (it takes seconds to minutes for the
-    recoil-permeability cells); each sample then costs an interpolation.
-    """
-
-    x: Any
-    y: Any
-    values: Any
-    delta: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-    @classmethod
-    def build(cls, field, x_range, y_range, spacing: float = PLANE_SPACING) -> PlaneField:
-        import numpy as np
-
-        x = np.arange(x_range[0] - 2 * spacing, x_range[1] + 3 * spacing, spacing)
-        y = np.arange(y_range[0] - 2 * spacing, y_range[1] + 3 * spacing, spacing)
-        X, Y = np.meshgrid(x, y, indexing="ij")
-        H, g = field.field_and_gradient(np.c_[X.ravel(), Y.ravel(), np.zeros(X.size)])
-        values = np.concatenate([H, g.reshape(-1, 9)], axis=1).reshape(x.size, y.size, 12)
-        return cls(x, y, values)
-
-    def moved(self, delta) -> PlaneField:
-        return dataclasses.replace(self, delta=tuple(float(v) for v in delta))
-
-    @functools.cached_property
-    def _splines(self):
-        from scipy.interpolate import RectBivariateSpline
-
-        return [RectBivariateSpline(self.x, self.y, self.values[:, :, k]) for k in range(12)]
-
-    def field_and_gradient(self, points):
-        import numpy as np
-
-        p = np.asarray(points, float) - np.asarray(self.delta)
-        if np.any(np.abs(p[:, 2]) > 1e-12):
-            raise ValueError("PlaneField: points must lie in the plane z = 0")
-        if (p[:, 0].min() < self.x[0] or p[:, 0].max() > self.x[-1]
-                or p[:, 1].min() < self.y[0] or p[:, 1].max() > self.y[-1]):
-            raise ValueError("PlaneField: a needle point lies outside the tabulated plane")
-        v = np.stack([s.ev(p[:, 0], p[:, 1]) for s in self._splines], axis=1)
-        return v[:, :3], v[:, 3:].reshape(-1, 3, 3)
 
 
 def _wire_setup(settings: dict, root: Path, bounds: dict | None = None) -> dict:
@@ -332,6 +269,7 @@ def wire_loads(ctx: dict, x: dict) -> list:
     """Per case of ``ctx["cfg"]``: the fitted point loads (``needle.FitLoads``) of the
     wire solver with the sample's magnet datums and B–H curve."""
     from fem import wire
+    from pipeline.actuation import fit_samples
     from pipeline.fem_stage import needle_arc
     from pipeline.reduce import depth_samples
 
@@ -352,7 +290,7 @@ def wire_loads(ctx: dict, x: dict) -> list:
         arc = needle_arc(cfg, case)
         state = wire.prepare(magnets, arc, fem, material, field=field)
         results = [wire.solve_depth(None, arc, float(d), fem, state=state) for d in arc.cuts]
-        out.append(fit_loads(cfg, case.diameter, depth_samples(results)))
+        out.append(fit_samples(cfg, case.diameter, depth_samples(results)))
     return out
 
 
@@ -369,10 +307,9 @@ WIRE = Model(
     setup=_wire_setup,
     evaluate=_wire_evaluate,
     targets=_needle_targets,
-    code=(*NEEDLE.code, "scripts/fem_make_bh_curve.py", "pipeline/fem_stage.py",
-          "pipeline/reduce.py", "pipeline/fits.py", "fem/wire.py", "fem/sources.py",
-          "fem/loads.py", "fem/materials.py", "fem/settings.py", "fem/geometry.py",
-          "fem/study.py"),
+    code=(*NEEDLE.code, "scripts/fem_make_bh_curve.py", "pipeline/plane_field.py",
+          "pipeline/actuation.py", "pipeline/fem_stage.py", "pipeline/reduce.py",
+          "pipeline/fits.py", *_FEM_CODE),
     about="wire-solver loads on the measured arc -> reduction -> fits -> needle model",
 )
 

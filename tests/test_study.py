@@ -15,8 +15,9 @@ import numpy as np
 import pytest
 from scipy.stats import norm
 
-from pipeline import paths, study
+from pipeline import paths, study, study_analysis
 from pipeline.__main__ import main as cli
+from pipeline.config import ConfigError
 
 TOY_MORRIS = """
 name = "toy_morris"
@@ -165,7 +166,7 @@ def test_needle_model_range_outside_what_the_model_accepts(tmp_path):
     text = text.replace("coefficients = [3.0, 2.0, 1.0, 0.0]\ninteraction = 0.5\nsleep_s = 0\n",
                         "")
     text = text.replace('name = "x1"\nrange = [0.0, 1.0]', 'name = "nu_T"\nrange = [0.3, 0.5]')
-    with pytest.raises(study.ConfigError, match=r"nu_T.*must lie inside"):
+    with pytest.raises(ConfigError, match=r"nu_T.*must lie inside"):
         study.load_study(write(tmp_path, text))
 
 
@@ -173,7 +174,7 @@ def test_band_percentiles_of_a_known_distribution(tmp_path):
     n = 400
     out, _ = run(write(tmp_path, TOY_BANDS.format(n=n, seed=7)), tmp_path, "b")
     header, row = (out / "active_bands.csv").read_text().splitlines()
-    assert header == ",".join(study.BANDS_COLUMNS)
+    assert header == ",".join(study_analysis.BANDS_COLUMNS)
     _, p05, p50, p95, magnet, exp, inside = row.split(",")
     for p, got in ((0.05, p05), (0.5, p50), (0.95, p95)):
         true = norm.ppf(p, MEAN, SD)
@@ -241,17 +242,17 @@ def test_in_memory_fits_match_the_pipeline_files(tmp_path):
     """The wire evaluation reduces and fits in memory; the make path writes loads CSVs and
     fits.json. Both must give the same actuation (to the CSVs' 6 significant digits)."""
     import needle
+    from pipeline.actuation import fit_samples
     from pipeline.config import load_config
     from pipeline.fits import LOADS_COLUMNS, loads_rows
     from pipeline.io import write_csv
     from pipeline.reduce import reduce_sweep
     from pipeline.stages import run_fits
-    from pipeline.study_models import fit_loads
 
     cfg = load_config(paths.DEFAULT_CONFIG)
     d = cfg.cases[0].diameter
     samples = _synthetic_sweep([k * 0.01 for k in range(1, 16)])
-    mem = fit_loads(cfg, d, samples)
+    mem = fit_samples(cfg, d, samples)
     loads, switch = reduce_sweep(samples, cfg.loads.stage_moment_tol, cfg.loads.end_zone)
     assert 0.06 < switch <= 0.08  # both stages are exercised
     csv = tmp_path / f"{paths.diameter_tag(d)}.csv"
