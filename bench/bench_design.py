@@ -1,7 +1,7 @@
 """Benchmark of the design tool: `design actuator` (both modes, best of 3) and one
 `design magnet` placement on the wire solver (once; ``--no-magnet`` skips it).
 
-Targets (issue 13): ≤ 2 s per actuator design, ≤ 2 minutes per magnet placement. Wall and
+Targets: ≤ 2 s per actuator design, ≤ 2 minutes per magnet placement. Wall and
 CPU times are printed: on a shared machine the CPU time is the one to compare. Run from the
 repository root: ``python bench/bench_design.py``.
 """

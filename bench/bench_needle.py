@@ -34,7 +34,7 @@ def _setup():
 
 
 def _synthetic_fits(depth_mm: float) -> needle.FitLoads:
-    """A stage-1/stage-2 actuation of the size DESIGN.md §5 reports (for timing only)."""
+    """A stage-1/stage-2 actuation of a few mN, tip pull then push (for timing only)."""
     return needle.FitLoads(diameter=0.0, depth_range=(0.0, depth_mm * 1e-3), switch_depth=0.09,
                            stage1_F=(0.0, 0.1, -0.0008), stage2_F1=(6.0,), stage2_F2=(-10.0,),
                            stage2_X1=(0.0, 0.5))
