@@ -316,7 +316,11 @@ def _check_entry(path: str | Path, key: str, entry: Any) -> None:
             )
         slack = 0.01 * hi  # a linear fit may overshoot a peak near the tip a little
         if name == "X1_mm" and (np.any(v < -slack) or np.any(v > dense[applies] + slack)):
-            raise ValueError(f"{where}.X1_mm: fit leaves the inserted needle [0, depth]")
+            raise ValueError(
+                f"{where}.X1_mm: fit leaves the inserted needle [0, depth] (the two-point "
+                "reduction does not represent these loads: see the fit warnings in the "
+                'file, or set [loads] mode = "distributed")'
+            )
 
 
 _STAGE2_KEYS = ("F1_mN", "F2_mN", "X1_mm")

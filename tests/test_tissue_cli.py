@@ -20,6 +20,14 @@ friction_per_length_N_per_m = 8.0
 """
 
 
+def drawn(png) -> bool:
+    """The figure exists and something is drawn on its white canvas."""
+    import matplotlib.pyplot as plt
+
+    img = plt.imread(png)
+    return img.ndim == 3 and min(img.shape[:2]) > 200 and (img[..., :3] < 0.5).mean() > 1e-3
+
+
 def test_indentation_round_trip(tmp_path):
     rec, out, fig = tmp_path / "ind.csv", tmp_path / "ind.json", tmp_path / "ind.png"
     assert main(["synth-indentation", str(rec), "--E-kPa", "25.6", "--poisson", "0.5",
@@ -31,7 +39,7 @@ def test_indentation_round_trip(tmp_path):
     assert res["E_kPa"] == pytest.approx(truth["E_kPa"], rel=0.03)
     # contact point: σ ≈ 8.5 µm over seeds at the default noise (docs/tissue.md); 3.5σ here
     assert res["contact_offset_mm"] == pytest.approx(truth["contact_offset_mm"], abs=0.03)
-    assert fig.stat().st_size > 0 and not fig.with_suffix(".pdf").exists()
+    assert drawn(fig) and not fig.with_suffix(".pdf").exists()
 
 
 def test_insertion_round_trip(tmp_path):
@@ -43,7 +51,7 @@ def test_insertion_round_trip(tmp_path):
     res = json.loads(out.read_text())
     assert res["gc_N_per_m"] == pytest.approx(143.4, rel=0.05)
     assert res["contact_mm"] < res["exit_mm"] < res["plateau_start_mm"]
-    assert fig.exists() and fig.with_suffix(".pdf").exists()
+    assert drawn(fig) and fig.with_suffix(".pdf").stat().st_size > 0
 
 
 def test_paper_check_recovers_the_papers_numbers(tmp_path):
@@ -54,7 +62,7 @@ def test_paper_check_recovers_the_papers_numbers(tmp_path):
     summary = json.loads((outdir / "tissue-check.json").read_text())
     assert abs(summary["E_error"]) < 0.03
     assert abs(summary["gc_error"]) < 0.05
-    assert (outdir / "tissue-insertion.png").exists()
+    assert drawn(outdir / "tissue-insertion.png")
 
 
 def test_recovery_table(tmp_path):
