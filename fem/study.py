@@ -53,6 +53,45 @@ class DepthResult:
     eggshell_tip_point: float
     info: dict
 
+    @classmethod
+    def from_methods(cls, kelvin, second, stations: int, info: dict) -> DepthResult:
+        """The result of one depth from two independent binned loads (:class:`fem.loads.
+        BeamLoad`): ``kelvin`` (force + couple, the pipeline's load) and ``second`` (the
+        FE's eggshell or the wire's pole form). Both are made transverse-only
+        (:func:`fem.loads.equivalent_load`) and compared on their section shear and moment at
+        ``stations`` equally spaced cuts from the base; ``info`` gains the totals, base
+        moments, tip point load and the largest relative differences."""
+        depth = kelvin.length
+        q, tip = equivalent_load(kelvin)
+        q2, tip2 = equivalent_load(second)
+        s, ds = kelvin.s, kelvin.ds
+        cuts = np.linspace(0.0, depth, stations + 1)[:-1]
+        V1, M1 = section_shear_moment(s, q, ds, tip, depth, cuts)
+        V2, M2 = section_shear_moment(s, q2, ds, tip2, depth, cuts)
+        info = dict(
+            info,
+            total_force_N=float(np.sum(q) * ds + tip),
+            total_force_eggshell_N=float(np.sum(q2) * ds + tip2),
+            base_moment_Nm=float(M1[0]),
+            base_moment_eggshell_Nm=float(M2[0]),
+            tip_point_N=tip,
+            max_shear_diff_rel=float(np.max(np.abs(V1 - V2)) / max(np.max(np.abs(V1)), 1e-300)),
+            max_moment_diff_rel=float(np.max(np.abs(M1 - M2)) / max(np.max(np.abs(M1)), 1e-300)),
+        )
+        return cls(
+            depth=depth,
+            s=s,
+            ds=ds,
+            q=q,
+            q_distributed=q,
+            tip_point=tip,
+            q_kelvin_raw=kelvin.q,
+            m_kelvin=kelvin.m,
+            q_eggshell=q2,
+            eggshell_tip_point=tip2,
+            info=info,
+        )
+
     def table(self, tip_width: float = 5e-5):
         """Columns of the load file as arrays, SI units: the uniform bins with the last one
         split so that a narrow tip bin (``tip_width``, m) carries the tip point loads
@@ -205,7 +244,6 @@ class NeedleStudy:
         lever = x - nd.points(s_el)
         cz = tau[:, 2] + np.cross(lever, f)[:, 2]
         kel = bin_loads(s_el, np.einsum("ki,ki->k", f, n_el), cz, depth, fem.bin_width)
-        q_dist, tip = equivalent_load(kel)
 
         # Eggshell (virtual work) on the FE field: a shell function g = 1 on the steel,
         # falling linearly to 0 over fem.eggshell_thickness in the air around it.
@@ -235,15 +273,6 @@ class NeedleStudy:
         egg = bin_loads(
             se, np.einsum("ki,ki->k", fe, nd.normal(se)), ce, depth, fem.bin_width, tip_e
         )
-        q_egg, tip_egg = equivalent_load(egg)
-
-        s, ds = kel.s, kel.ds
-        cuts = np.linspace(0.0, depth, 9)[:-1]
-        Vk, Mk = section_shear_moment(s, q_dist, ds, tip, depth, cuts)
-        Ve, Me = section_shear_moment(s, q_egg, ds, tip_egg, depth, cuts)
-        scale_V = max(np.max(np.abs(Vk)), 1e-300)
-        scale_M = max(np.max(np.abs(Mk)), 1e-300)
-        f_tot = f.sum(axis=0)
         info = {
             "depth_mm": depth * 1e3,
             "newton_iterations": sol.iterations,
@@ -252,31 +281,12 @@ class NeedleStudy:
             "line_search_shortfalls": sol.line_search_shortfalls,
             "unknowns": self.unknowns,
             "steel_elements": int(active.size),
-            "total_force_N": float(np.sum(q_dist) * ds + tip),
-            "total_force_eggshell_N": float(np.sum(q_egg) * ds + tip_egg),
-            "base_moment_Nm": float(Mk[0]),
-            "base_moment_eggshell_Nm": float(Me[0]),
-            "kelvin_force_xyz_N": [float(v) for v in f_tot],
+            "kelvin_force_xyz_N": [float(v) for v in f.sum(axis=0)],
             "eggshell_force_xyz_N": [float(v) for v in fe.sum(axis=0)],
-            "tip_point_N": tip,
-            "max_shear_diff_rel": float(np.max(np.abs(Vk - Ve)) / scale_V),
-            "max_moment_diff_rel": float(np.max(np.abs(Mk - Me)) / scale_M),
             "volume_ratio_mesh_to_exact": float(np.mean(self.volume_ratio[: k + 1])),
             "mean_M_A_per_m": float(np.mean(np.linalg.norm(sol.M, axis=1))),
         }
-        return DepthResult(
-            depth=depth,
-            s=s,
-            ds=ds,
-            q=q_dist,
-            q_distributed=q_dist,
-            tip_point=tip,
-            q_kelvin_raw=kel.q,
-            m_kelvin=kel.m,
-            q_eggshell=q_egg,
-            eggshell_tip_point=tip_egg,
-            info=info,
-        )
+        return DepthResult.from_methods(kel, egg, 8, info)
 
     def field_mesh(self, sol: Solution, radius: float):
         """meshio Mesh (single precision) of the active steel and of the air farther than

@@ -9,7 +9,7 @@ import math
 import numpy as np
 from scipy.constants import mu_0
 
-from fem.loads import bin_loads, equivalent_load, section_shear_moment
+from fem.loads import bin_loads
 from fem.study import DepthResult
 
 __all__ = ["N_STATIONS", "depth_result", "gauss_points", "kelvin_load", "pole_load"]
@@ -88,50 +88,22 @@ def pole_load(state, sol):
 
 
 def depth_result(state, sol) -> DepthResult:
-    """The FE-layout result (:class:`fem.study.DepthResult`) of one wire solution."""
-    depth = sol.depth
-    kel = kelvin_load(state, sol)
-    q_dist, tip = equivalent_load(kel)
-    pole = pole_load(state, sol)
-    q_pole, tip_pole = equivalent_load(pole)
-    s, ds = kel.s, kel.ds
-    cuts = np.linspace(0.0, depth, N_STATIONS + 1)[:-1]
-    Vk, Mk = section_shear_moment(s, q_dist, ds, tip, depth, cuts)
-    Vp, Mp = section_shear_moment(s, q_pole, ds, tip_pole, depth, cuts)
-    scale_V = max(np.max(np.abs(Vk)), 1e-300)
-    scale_M = max(np.max(np.abs(Mk)), 1e-300)
+    """The FE-layout result (:class:`fem.study.DepthResult`) of one wire solution: Kelvin +
+    couple as the load, the pole form as the independent second estimate."""
     f, _ = _segment_loads(state, sol, sol.M_local)
     info = {
         "solver": "wire",
-        "depth_mm": depth * 1e3,
+        "depth_mm": sol.depth * 1e3,
         "newton_iterations": sol.iterations,
         "newton_residual": sol.residual,
         "solve_seconds": sol.seconds,
         "segments": len(sol.M_local),
         "unknowns": 3 * len(sol.M_local),
         "clearance_mm": state.clearance * 1e3,
-        "total_force_N": float(np.sum(q_dist) * ds + tip),
-        "total_force_eggshell_N": float(np.sum(q_pole) * ds + tip_pole),
-        "base_moment_Nm": float(Mk[0]),
-        "base_moment_eggshell_Nm": float(Mp[0]),
         "kelvin_force_xyz_N": [float(v) for v in f.sum(axis=0)],
-        "tip_point_N": tip,
-        "max_shear_diff_rel": float(np.max(np.abs(Vk - Vp)) / scale_V),
-        "max_moment_diff_rel": float(np.max(np.abs(Mk - Mp)) / scale_M),
         "mean_M_A_per_m": float(
-            np.sum(np.linalg.norm(sol.M_local, axis=1) * np.diff(sol.nodes)) / depth
+            np.sum(np.linalg.norm(sol.M_local, axis=1) * np.diff(sol.nodes)) / sol.depth
         ),
     }
-    return DepthResult(
-        depth=depth,
-        s=s,
-        ds=ds,
-        q=q_dist,
-        q_distributed=q_dist,
-        tip_point=tip,
-        q_kelvin_raw=kel.q,
-        m_kelvin=kel.m,
-        q_eggshell=q_pole,
-        eggshell_tip_point=tip_pole,
-        info=info,
-    )
+    kel, pole = kelvin_load(state, sol), pole_load(state, sol)
+    return DepthResult.from_methods(kel, pole, N_STATIONS, info)
