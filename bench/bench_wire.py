@@ -132,7 +132,7 @@ def main() -> None:
         for solver in ("fe", "wire"):
             sw = read_columns(work / solver / "loads" / f"{tag}.csv", ("depth_mm", "stage"))
             st2 = sw["depth_mm"][sw["stage"] == 2]
-            switch[solver][f"{case.diameter * 1e3:.2f}"] = float(st2[0]) if st2.size else None
+            switch[solver][paths.diameter_key(case.diameter)] = float(st2[0]) if st2.size else None
         for depth in cfg.sweep.depths:
             name = f"{paths.depth_tag(depth)}.csv"
             M_fe, tip_fe = section_moments(work / "fe" / "forces" / tag / name, depth)

@@ -40,6 +40,7 @@ import numpy as np
 import needle
 from fem import NeedleArc, NeedlePolyline, arc_radius
 from fem.study import DepthResult
+from fem.wire import WireError
 from pipeline import paths
 from pipeline.actuation import loads_actuation
 from pipeline.config import CouplingOptions
@@ -193,9 +194,8 @@ def arc_loads(cfg, case, solver: Solver) -> list[DepthResult]:
 def default_solver(cfg) -> Solver:
     """The solver of ``[fem] solver``: the thin-wire integral solver, or the 3-D FE with a
     new mesh per depth (slow: tens of seconds per depth, but independent of the wire)."""
-    kind = getattr(cfg.fem, "solver", "fe")
     magnets = tuple(cfg.magnets)
-    if kind == "wire":
+    if cfg.fem.solver == "wire":
         from fem import needle_material, wire
         from fem.sources import magnet_source
 
@@ -287,7 +287,7 @@ def _run_case(cfg, case, solver: Solver, mode: str, progress) -> CoupledResult:
     if co.relaxation == "none":
         omega = 1.0
     last, loads, lines = None, [], [centre_line(g, v) for g, v in zip(grids, state, strict=True)]
-    tag = f"d{case.diameter * 1e3:.2f}"
+    tag = paths.diameter_tag(case.diameter)
 
     def done(status: str, reason: str, tip: float | None = None) -> CoupledResult:
         return CoupledResult(case.diameter, status, reason, tip, tuple(history), last, passive,
@@ -299,9 +299,7 @@ def _run_case(cfg, case, solver: Solver, mode: str, progress) -> CoupledResult:
             return done("snapped", f"iteration {k - 1}: the needle runs into the magnet ({hit})")
         try:
             loads = solve_all(solver, case.diameter, lines, depths)
-        except ValueError as exc:
-            if type(exc).__name__ != "WireError":
-                raise
+        except WireError as exc:
             return done("not_converged", f"iteration {k}: the solver cannot take the shape "
                                          f"({exc})")
         last = insertion(loads_actuation(cfg, case, loads, mode))

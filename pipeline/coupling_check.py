@@ -14,6 +14,7 @@ import numpy as np
 
 import needle
 from fem.study import DepthResult
+from pipeline import paths
 from pipeline.actuation import loads_actuation
 from pipeline.coupling import fe_solver, run_coupled, solve_all
 from pipeline.coupling_outputs import bevel_mm
@@ -61,7 +62,7 @@ def fe_check(cfg, out: Path, progress=None) -> dict:
                 base_moment_deepest_fe_mN_mm=moment[1] * 1e6,
             )
             if progress is not None:
-                progress(f"FE check d{case.diameter * 1e3:.2f}: {entry}")
-        doc["diameters"][f"{case.diameter * 1e3:.2f}"] = entry
+                progress(f"FE check {paths.diameter_tag(case.diameter)}: {entry}")
+        doc["diameters"][paths.diameter_key(case.diameter)] = entry
     write_json(out, _significant(doc))
     return doc

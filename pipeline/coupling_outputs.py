@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import needle
+from pipeline import paths
 from pipeline.actuation import loads_actuation
 from pipeline.coupling import (
     CoupledResult,
@@ -134,7 +135,7 @@ def summary(cfg, variants: dict) -> dict:
     out = {}
     for mode in ("point_loads", "distributed"):
         out[mode] = {
-            f"{r.diameter * 1e3:.2f}": {
+            paths.diameter_key(r.diameter): {
                 "status": r.status,
                 "reason": r.reason,
                 "iterations": r.iterations,

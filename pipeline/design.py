@@ -129,14 +129,16 @@ def _head(cfg, case) -> dict[str, Any]:
     return {"config": cfg.name, "diameter_mm": case.diameter * 1e3}
 
 
-def _bounds(bounds, default, name: str, unit: str, scale: float) -> tuple[float, float]:
+def _bounds(bounds, default, name: str | None, unit: str, scale: float) -> tuple[float, float]:
+    """``bounds`` (or ``default`` if None) checked finite and ordered, and, unless ``name`` is
+    None, non-negative (``name`` is the variable in the message)."""
     lo, hi = default if bounds is None else bounds
     if not (math.isfinite(lo) and math.isfinite(hi)):
         raise DesignError(f"bounds: must be finite {unit}")
     if lo >= hi:
         raise DesignError(f"bounds = [{lo / scale:g}, {hi / scale:g}] {unit}: lower bound must be "
                           f"below the upper one")
-    if lo < 0:
+    if name is not None and lo < 0:
         raise DesignError(f"bounds = [{lo / scale:g}, {hi / scale:g}] {unit}: {name} must be >= 0")
     return lo, hi
 
@@ -216,25 +218,16 @@ def public(record: dict) -> dict:
 # ------------------------------------------------------------ magnet placement ---
 
 
-def _wire():
-    try:
-        from fem import wire
-    except ImportError:
-        raise DesignError("design magnet: needs the thin-wire solver (fem.wire), which this "
-                          "build does not have") from None
-    return wire
-
-
 def wire_arc_results(cfg, case, magnets) -> list:
     """Thin-wire loads (``fem.study.DepthResult`` per sweep depth) of one case for
     ``magnets`` on the config's FE needle (the arc through the measured active deflection),
     one source table for all depths."""
-    from fem import check_layout
+    from fem import check_layout, wire
     from pipeline.fem_stage import needle_arc
 
     arc = needle_arc(cfg, case)
     check_layout(tuple(magnets), arc)
-    return _wire().sweep(tuple(magnets), arc, cfg.fem)
+    return wire.sweep(tuple(magnets), arc, cfg.fem)
 
 
 def wire_point_loads(cfg, case, magnets) -> tuple[list, float | None]:
@@ -283,11 +276,7 @@ def design_magnet(cfg, diameter: float, target: float, vary: str,
     if not math.isfinite(target):
         raise DesignError(f"target_tip_mm = {target * 1e3:g}: must be a finite number")
     case = _case(cfg, diameter)
-    if not (math.isfinite(bounds[0]) and math.isfinite(bounds[1])):
-        raise DesignError("bounds: must be finite mm")
-    if bounds[0] >= bounds[1]:
-        raise DesignError(f"bounds = [{bounds[0] * 1e3:g}, {bounds[1] * 1e3:g}] mm: lower bound "
-                          f"must be below the upper one")
+    bounds = _bounds(bounds, None, None, "mm", 1e-3)  # a placement may be negative
     options = cfg.model
     s = options.bevel_sign
     runs: dict[float, Any] = {}

@@ -30,6 +30,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pipeline import paths
+from pipeline.io import sha256_file
 from pipeline.plane_field import PLANE_SPACING, PlaneField
 
 __all__ = ["MODELS", "Model", "evaluate", "model_code_hash"]
@@ -56,7 +58,7 @@ class Model:
 
 
 def tip_name(diameter_mm: float) -> str:
-    return f"tip_d{diameter_mm:.2f}_mm"
+    return f"tip_{paths.diameter_tag(diameter_mm * 1e-3)}_mm"
 
 
 # --------------------------------------------------------------------- toy ---
@@ -138,7 +140,7 @@ def _needle_setup(settings: dict, root: Path, bounds: dict | None = None) -> dic
     ctx = _config_setup(settings, root)
     fits_path = _rooted(settings["fits"], root)
     ctx["fits"] = [needle.load_fits(fits_path, c.diameter) for c in ctx["cfg"].cases]
-    ctx["fingerprint"]["fits_sha256"] = hashlib.sha256(fits_path.read_bytes()).hexdigest()
+    ctx["fingerprint"]["fits_sha256"] = sha256_file(fits_path)
     return ctx
 
 
@@ -170,7 +172,7 @@ def active_tips(cfg, tissue, opts, loads) -> dict[str, float]:
         P = needle.force_for(case.diameter, case.passive_exp, tissue, opts)
         res = needle.simulate(case.diameter, P, tissue, opts, actuation=act)
         out[tip_name(d_mm)] = float(opts.bevel_sign * res.tip_deflection[-1] * 1e3)
-        out[f"P_d{d_mm:.2f}_mN"] = P * 1e3
+        out[f"P_{paths.diameter_tag(case.diameter)}_mN"] = P * 1e3
     return out
 
 
