@@ -103,9 +103,17 @@ def validate(cfg: Config) -> None:
         _validate(cfg.fem, cfg.magnets, needle, where)
     if cfg.air_check is not None:
         ac = near_face_air_check(cfg.air_check, cfg.magnets)
-        magnets = place_magnets(tuple(cfg.magnets), ac.magnet_offset)
-        radius = arc_radius(ac.length, ac.deflection, "air_check.deflection_mm")
-        _validate(cfg.fem, magnets, NeedleArc(ac.diameter, radius, 1, (ac.length,)), "air_check: ")
+        placed, _, needle = _air_check_layout(ac, cfg.magnets)
+        _validate(cfg.fem, placed, needle, "air_check: ")
+
+
+def _air_check_layout(air_check: AirCheck, magnets):
+    """The §3.3 check's magnets moved to ``magnet_offset`` (to their near face), the radius
+    (m) of the wire's arc and the wire: ``(placed magnets, radius, NeedleArc)``."""
+    ac = air_check
+    placed = place_magnets(tuple(magnets), ac.magnet_offset)
+    radius = arc_radius(ac.length, ac.deflection, "air_check.deflection_mm")
+    return placed, radius, NeedleArc(ac.diameter, radius, 1, (ac.length,))
 
 
 def near_face_air_check(air_check: AirCheck, magnets) -> AirCheck:
@@ -218,33 +226,22 @@ def air_check_load(air_check: AirCheck, magnets, fem: FemSettings, out_csv: Path
 
     Returns the mesh and solve figures and the total force / base moment (SI).
     """
-    ac = air_check
-    placed = place_magnets(tuple(magnets), ac.magnet_offset)
-    radius = arc_radius(ac.length, ac.deflection, "air_check.deflection_mm")
-    needle = NeedleArc(ac.diameter, radius, 1, (ac.length,))
+    placed, radius, needle = _air_check_layout(air_check, magnets)
     _validate(fem, placed, needle)
     shift = float(placed[0].centre[1] - magnets[0].centre[1])
+    info = {"arc_radius_m": radius, "magnet_shift_y_m": shift}
     if fem.solver == "wire":
         from fem import wire
 
-        res = wire.solve_depth(placed, needle, ac.length, fem)
-        write_csv(out_csv, COLUMNS, res.rows())
-        info = dict(res.info, arc_radius_m=radius)
-        info["magnet_shift_y_m"] = shift
-        return {k: v for k, v in info.items() if not isinstance(v, list | np.ndarray)}
-    with tempfile.TemporaryDirectory(prefix="fem-air-") as tmp:
-        mesh_path = Path(tmp) / "air_check.msh"
-        minfo = mesh_geometry(placed, needle, fem, mesh_path)
-        study = NeedleStudy(mesh_path, placed, needle, fem)
-        sol = study.solve_cut(0)
-        res = study.loads(0, sol)
+        res = wire.solve_depth(placed, needle, air_check.length, fem)
+    else:
+        with tempfile.TemporaryDirectory(prefix="fem-air-") as tmp:
+            mesh_path = Path(tmp) / "air_check.msh"
+            minfo = mesh_geometry(placed, needle, fem, mesh_path)
+            study = NeedleStudy(mesh_path, placed, needle, fem)
+            res = study.loads(0, study.solve_cut(0))
+        info.update(mesh_nodes=minfo["nodes"], mesh_tets=minfo["tets"],
+                    mesh_seconds=minfo["seconds"])
     write_csv(out_csv, COLUMNS, res.rows())
-    info = dict(res.info)
-    info.update(
-        mesh_nodes=minfo["nodes"],
-        mesh_tets=minfo["tets"],
-        mesh_seconds=minfo["seconds"],
-        arc_radius_m=radius,
-        magnet_shift_y_m=shift,
-    )
+    info = {**res.info, **info}
     return {k: v for k, v in info.items() if not isinstance(v, list | np.ndarray)}
