@@ -117,11 +117,20 @@ def distributed_loads(tables) -> needle.DistributedLoads:
 
 
 def read_distributed(cfg, forces_dir: Path) -> needle.DistributedLoads:
-    """The q(s) actuation of one case from its folder of per-depth load files."""
+    """The q(s) actuation of one case from its folder of per-depth load files, checked as
+    the point-load reduction checks them (:func:`pipeline.stages.depth_files`: present and
+    unchanged since the sweep; cells tiling [0, depth])."""
+    from pipeline.reduce import check_cells
+    from pipeline.stages import depth_files
+
     tables = []
-    for depth in cfg.sweep.depths:
-        f = Path(forces_dir) / f"{paths.depth_tag(depth)}.csv"
-        tables.append((depth, read_columns(f, DISTRIBUTED_COLUMNS)))
+    for depth, f in depth_files(cfg, Path(forces_dir)):
+        cols = read_columns(f, DISTRIBUTED_COLUMNS)
+        try:
+            check_cells(cols["s_mm"] * 1e-3, cols["ds_mm"] * 1e-3, depth)
+        except ValueError as exc:
+            raise ValueError(f"{f}: {exc}") from None
+        tables.append((depth, cols))
     return distributed_loads(tables)
 
 
@@ -134,7 +143,6 @@ def _load_all_fits(cfg, options, fits_path: Path | None, forces_dir: Path | None
         return None
     import json
 
-    from pipeline import paths
     from pipeline.fits import check_plausible
 
     first = needle.depth_grid(options.depth, options.increment)[0]

@@ -31,6 +31,7 @@ from pipeline.reduce import (
 
 __all__ = [
     "case_by_tag",
+    "depth_files",
     "file_hashes",
     "read_force_file",
     "run_air_check",
@@ -83,7 +84,7 @@ def file_hashes(folder: Path, depths: Sequence[float]) -> dict[str, str]:
     }
 
 
-def _depth_files(cfg: Config, forces_dir: Path) -> list[tuple[float, Path]]:
+def depth_files(cfg: Config, forces_dir: Path) -> list[tuple[float, Path]]:
     """The sweep's force tables; if the sweep's manifest records their hashes, each file
     must still match (a table damaged after the sweep is an error naming it)."""
     manifest = forces_dir / "manifest.json"
@@ -110,7 +111,7 @@ def _depth_files(cfg: Config, forces_dir: Path) -> list[tuple[float, Path]]:
 def run_loads(cfg: Config, forces_dir: Path, out: Path) -> tuple[list[StageLoads], float | None]:
     """Reduce one diameter's sweep to point loads and write ``results/loads/d*.csv``."""
     samples = []
-    for depth, f in _depth_files(cfg, forces_dir):
+    for depth, f in depth_files(cfg, forces_dir):
         s, q, ds = read_force_file(f, depth)
         samples.append((depth, s, q, ds))
     loads, switch = reduce_sweep(samples, cfg.loads.stage_moment_tol, cfg.loads.end_zone)

@@ -256,3 +256,10 @@ def test_pipeline_feeds_the_q_tables(tmp_path):
     passive = read_columns(tmp_path / "dist" / "table1.csv", ("passive_model_mm",))
     assert np.all(np.abs(point["active_model_mm"] - passive["passive_model_mm"]) > 0.5)
     np.testing.assert_allclose(dist["active_model_mm"], point["active_model_mm"], rtol=1e-9)
+
+    # A table cut short is an error in distributed mode too, as in the point-load reduction.
+    f = forces / paths.diameter_tag(cfg.cases[0].diameter) / f"{paths.depth_tag(0.15)}.csv"
+    f.write_text("\n".join(f.read_text().splitlines()[:-20]) + "\n")
+    with pytest.raises(ValueError, match=r"L150\.csv"):
+        model_stage.write_model_outputs(dist_cfg, tmp_path / "cut", None, forces)
+    assert not (tmp_path / "cut").exists()
