@@ -260,8 +260,13 @@ def _frames(needle, nodes: np.ndarray) -> np.ndarray:
     return np.stack([t, n, np.cross(t, n)], axis=1)
 
 
-def solve_wire(state: WireState, depth: float) -> WireSolution:
-    """Magnetisation of the first ``depth`` (m) of the needle (see the module doc)."""
+def solve_wire(state: WireState, depth: float, initial: np.ndarray | None = None) -> WireSolution:
+    """Magnetisation of the first ``depth`` (m) of the needle (see the module doc).
+
+    initial : optional first guess for Newton, the ``M_local`` (N, 3) of an earlier solution
+        at the same depth and needle diameter (a nearby shape or field: the coupled loop);
+        ignored if its shape differs. The answer is the same to ``wire_newton_rtol``.
+    """
     t0 = time.perf_counter()
     needle, fem, mat = state.needle, state.fem, state.material
     if not 0 < depth <= needle.length * (1 + 1e-12):
@@ -292,6 +297,8 @@ def solve_wire(state: WireState, depth: float) -> WireSolution:
         return m[:, None] * u, chi, chid, u
 
     M = np.zeros((N, 3))
+    if initial is not None and np.shape(initial) == M.shape:
+        M = np.array(initial, float)
     Mt, chi, chid, u = law(internal(M))
     F = M - Mt
     scale = max(float(np.max(np.abs(Mt))), 1e-30)

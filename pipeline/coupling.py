@@ -57,6 +57,7 @@ __all__ = [
     "fe_solver",
     "run_coupled",
     "solve_all",
+    "wire_solver",
 ]
 
 STATUSES = ("converged", "snapped", "not_converged")
@@ -196,20 +197,33 @@ def default_solver(cfg) -> Solver:
     new mesh per depth (slow: tens of seconds per depth, but independent of the wire)."""
     magnets = tuple(cfg.magnets)
     if cfg.fem.solver == "wire":
-        from fem import needle_material, wire
+        from fem import needle_material
         from fem.sources import magnet_source
 
         # One source and one material for every shape (building them is most of the cost
         # of a wire solve); each shape needs its own field table along its centre line.
-        field = magnet_source(magnets, tuple(cfg.fem.source_cells))
-        material = needle_material(cfg.fem.bh_curve, cfg.fem.linear_mur)
-
-        def solve_wire(line: NeedlePolyline | NeedleArc, depth: float) -> DepthResult:
-            state = wire.prepare(magnets, line, cfg.fem, material, field)
-            return wire.solve_depth(magnets, line, depth, cfg.fem, state=state)
-
-        return solve_wire
+        return wire_solver(magnets, cfg.fem, needle_material(cfg.fem.bh_curve, cfg.fem.linear_mur),
+                           magnet_source(magnets, tuple(cfg.fem.source_cells)))
     return fe_solver(magnets, cfg.fem)
+
+
+def wire_solver(magnets, fem_settings, material, field) -> Solver:
+    """The thin-wire solver on any centre line, with ``field`` (``field_and_gradient``) the
+    magnets' source. Newton starts from the last solution at the same (diameter, depth):
+    the coupled loop solves nearby shapes again and again, and a warm start takes about
+    half the iterations for the same answer (to ``wire_newton_rtol``)."""
+    from fem import wire
+
+    last: dict[tuple[float, float], np.ndarray] = {}
+
+    def solve_wire(line: NeedlePolyline | NeedleArc, depth: float) -> DepthResult:
+        state = wire.prepare(magnets, line, fem_settings, material, field)
+        key = (float(line.diameter), float(depth))
+        sol = wire.solve_wire(state, depth, initial=last.get(key))
+        last[key] = sol.M_local
+        return wire.depth_result(state, sol)
+
+    return solve_wire
 
 
 def fe_solver(magnets, fem_settings) -> Solver:

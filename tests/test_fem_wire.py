@@ -252,3 +252,20 @@ def test_polyline_through_the_arc_gives_the_arc_loads(paper_state):
             r_arc.info["base_moment_Nm"], rel=5e-3
         )
         assert r_line.tip_point == pytest.approx(r_arc.tip_point, rel=1e-2)
+
+
+def test_warm_start_from_a_nearby_shape_gives_the_same_answer_sooner(paper_state):
+    """Newton from the solution on a nearby arc (the coupled loop's situation) converges to
+    the same magnetisation as from M = 0, in fewer iterations."""
+    magnets, needle, state = paper_state
+    depth = 0.09
+    cold = wire.solve_wire(state, depth)
+    other = NeedleArc(D, 0.38, -1, needle.cuts)
+    near = wire.solve_wire(wire.prepare(magnets, other, state.fem), depth)
+    warm = wire.solve_wire(state, depth, initial=near.M_local)
+    assert warm.iterations < cold.iterations
+    scale = np.abs(cold.M_local).max()
+    np.testing.assert_allclose(warm.M_local, cold.M_local, rtol=0, atol=1e-7 * scale)
+    # a guess of the wrong size (another depth) is ignored
+    again = wire.solve_wire(state, depth, initial=near.M_local[:-1])
+    assert again.iterations == cold.iterations
