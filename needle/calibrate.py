@@ -89,12 +89,22 @@ def calibrate(diameters: Sequence[float], targets: Sequence[float], forces0: Seq
 
 
 def force_for(diameter: float, target: float, tissue: Tissue, options: ModelOptions,
-              bracket: tuple[float, float] = (1e-4, 1.0)) -> float:
+              bracket: tuple[float, float] = (1e-4, 1.0), guess: float | None = None) -> float:
     """The insertion force (N) giving passive tip deflection ``target`` (m) at options' β.
 
+    guess : N — an estimate of the answer (e.g. the config's force). The tip deflection
+        grows about as a power of P, so from a guess the secant method on log P against
+        log deflection converges in 4–5 model runs instead of Brent's 11 over the whole
+        bracket; it is accepted only if it lands inside ``bracket`` at the same
+        tolerance, otherwise the bracketed search runs as without a guess.
     Raises :class:`CalibrationError` if no force in ``bracket`` (N) reaches the target, or
     the root finder does not converge.
     """
+    if guess is not None and bracket[0] < guess < bracket[1]:
+        p = _secant_log(diameter, target, tissue, options, guess)
+        if p is not None and bracket[0] < p < bracket[1]:
+            return p
+
     def f(p):
         return passive_tip(diameter, p, tissue, options) - target
 
@@ -110,3 +120,24 @@ def force_for(diameter: float, target: float, tissue: Tissue, options: ModelOpti
             f"insertion_force_mN for the {diameter * 1e3:.2f} mm needle: root finder stopped "
             f"after {info.iterations} iterations ({info.flag})")
     return p
+
+
+def _secant_log(diameter: float, target: float, tissue: Tissue, options: ModelOptions,
+                guess: float, max_runs: int = 12) -> float | None:
+    """The secant method on g(log P) = log(tip / target) from ``guess``, to the tolerance
+    of :func:`force_for`'s bracketed search (|ΔP| ≤ 1e-9 N + 1e-8 P); None if it fails."""
+    def g(log_p: float) -> float:
+        tip = passive_tip(diameter, math.exp(log_p), tissue, options)
+        return math.log(tip / target) if tip > 0 else math.nan
+
+    x0, x1 = math.log(guess), math.log(guess) + 0.05
+    g0, g1 = g(x0), g(x1)
+    for _ in range(max_runs):
+        if not (math.isfinite(g0) and math.isfinite(g1)) or g1 == g0:
+            return None
+        x2 = x1 - g1 * (x1 - x0) / (g1 - g0)
+        p1, p2 = math.exp(x1), math.exp(x2)
+        if abs(p2 - p1) <= 1e-9 + 1e-8 * p2:
+            return p2
+        x0, g0, x1, g1 = x1, g1, x2, g(x2)
+    return None

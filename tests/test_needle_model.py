@@ -95,9 +95,11 @@ def test_calibration_recovers_known_forces():
     opts = dataclasses.replace(OPTIONS, increment=5e-3, n_elements=4)
     known = [8e-3, 12e-3, 18e-3]
     targets = [passive_tip(d, p, TISSUE, opts) for (d, _), p in zip(CASES, known, strict=True)]
-    for (d, _), p, t in zip(CASES, known, targets, strict=True):
+    for (d, guess), p, t in zip(CASES, known, targets, strict=True):
         # brentq's rtol is 1e-8 (measured error 4e-11)
         assert force_for(d, t, TISSUE, opts) == pytest.approx(p, rel=1e-7)
+        # from a guess (the config's force): the secant in log-log space, same tolerance
+        assert force_for(d, t, TISSUE, opts, guess=guess) == pytest.approx(p, rel=1e-7)
     cal = calibrate([d for d, _ in CASES], targets, [p for _, p in CASES], TISSUE, opts)
     # four unknowns, three data: an exact fit; least squares reaches 3e-11 % (ftol 1e-12)
     assert max(abs(e) for e in cal.errors_pct) < 1e-6
@@ -113,6 +115,31 @@ def test_calibration_that_runs_out_of_evaluations_raises():
         calibrate([d for d, _ in CASES], targets, [p for _, p in CASES], TISSUE, opts,
                   max_evaluations=2)
     assert "\n" not in str(err.value)
+
+
+def test_force_for_from_a_guess_needs_fewer_runs_and_falls_back_when_it_fails(monkeypatch):
+    import importlib
+
+    # the module itself: the package exports a function of the same name
+    cal = importlib.import_module("needle.calibrate")
+    opts = dataclasses.replace(OPTIONS, increment=5e-3, n_elements=4)
+    runs = [0]
+    tip = cal.passive_tip
+
+    def counted(*args, **kw):
+        runs[0] += 1
+        return tip(*args, **kw)
+
+    monkeypatch.setattr(cal, "passive_tip", counted)
+    d, p0 = CASES[0]
+    target = 30e-3
+    cold = cal.force_for(d, target, TISSUE, opts)
+    n_cold, runs[0] = runs[0], 0
+    warm = cal.force_for(d, target, TISSUE, opts, guess=p0)
+    assert warm == pytest.approx(cold, rel=1e-8) and runs[0] <= n_cold // 2
+    # a guess outside the bracket is not used: the bracketed search runs as without one
+    runs[0] = 0
+    assert cal.force_for(d, target, TISSUE, opts, guess=5.0) == cold and runs[0] == n_cold
 
 
 def test_force_for_an_unreachable_target_raises():
