@@ -61,10 +61,18 @@ def tip_name(diameter_mm: float) -> str:
     return f"tip_{paths.diameter_tag(diameter_mm * 1e-3)}_mm"
 
 
+def outcome_name(diameter_mm: float) -> str:
+    """Name of the outcome output ("converged" | "snapped" | "not_converged") of models
+    that may end a sample without a tip deflection (the coupled model)."""
+    return f"outcome_{paths.diameter_tag(diameter_mm * 1e-3)}"
+
+
 # --------------------------------------------------------------------- toy ---
 # y = Σ c_k x_k + b x_1 x_last: linear in each input apart from one interaction, so its
 # Morris measures are known in closed form and, with normal inputs and b = 0, so is its
-# output distribution (a normal with mean Σ c_k μ_k and variance Σ c_k² σ_k²).
+# output distribution (a normal with mean Σ c_k μ_k and variance Σ c_k² σ_k²). With
+# ``snap_below`` set, samples below it end "snapped" with no tip (the coupled model's
+# outcomes, for the analyses' tests).
 
 _TOY_INPUTS = {f"x{k}": (-_INF, _INF) for k in range(1, 7)}
 
@@ -78,6 +86,7 @@ def _toy_setup(settings: dict, root: Path, bounds: dict | None = None) -> dict:
         "interaction": float(settings["interaction"]),
         "sleep_s": float(settings["sleep_s"]),
         "active_exp_mm": float(settings["active_exp_mm"]),
+        "snap_below": float(settings["snap_below"]),
     }
 
 
@@ -89,7 +98,12 @@ def _toy_evaluate(ctx: dict, x: dict) -> dict[str, float]:
     coef = ctx["coefficients"] + [0.0] * max(0, len(vals) - len(ctx["coefficients"]))
     y = sum(c * v for c, v in zip(coef, vals, strict=False))
     y += ctx["interaction"] * vals[0] * vals[-1]
-    return {tip_name(1.0): y}
+    if not math.isfinite(ctx["snap_below"]):
+        return {tip_name(1.0): y}
+    # stands in for the coupled model's outcomes: below the threshold the needle "snaps"
+    snapped = y < ctx["snap_below"]
+    return {tip_name(1.0): None if snapped else y,
+            outcome_name(1.0): "snapped" if snapped else "converged"}
 
 
 def _toy_targets(ctx: dict) -> list[tuple[float, str, float | None]]:
@@ -100,7 +114,7 @@ TOY = Model(
     name="toy",
     inputs=_TOY_INPUTS,
     settings={"coefficients": [3.0, 2.0, 1.0], "interaction": 0.0, "sleep_s": 0.0,
-              "active_exp_mm": 0.0},
+              "active_exp_mm": 0.0, "snap_below": -_INF},
     setup=_toy_setup,
     evaluate=_toy_evaluate,
     targets=_toy_targets,
@@ -169,7 +183,8 @@ def active_tips(cfg, tissue, opts, loads) -> dict[str, float]:
     out = {}
     for case, act in zip(cfg.cases, loads, strict=True):
         d_mm = case.diameter * 1e3
-        P = needle.force_for(case.diameter, case.passive_exp, tissue, opts)
+        P = needle.force_for(case.diameter, case.passive_exp, tissue, opts,
+                             guess=case.insertion_force)
         res = needle.simulate(case.diameter, P, tissue, opts, actuation=act)
         out[tip_name(d_mm)] = float(opts.bevel_sign * res.tip_deflection[-1] * 1e3)
         out[f"P_{paths.diameter_tag(case.diameter)}_mN"] = P * 1e3
@@ -239,32 +254,66 @@ _WIRE_INPUTS = {
 
 
 
-def _wire_setup(settings: dict, root: Path, bounds: dict | None = None) -> dict:
-    import numpy as np
-
+def _plane_setup(settings: dict, root: Path, bounds: dict, reach: Callable,
+                 keep_out: bool = False) -> dict:
+    """The base config, the wire solver's settings and the magnets' field tabulated in the
+    needle's plane wide enough for ``reach(cfg)`` ((n, 3) m: the needle points the samples
+    may reach, in the config's frame), with the magnets moved anywhere within ``bounds``;
+    ``keep_out``: the table stops short of the magnets' footprint (needles that may pass
+    beside a magnet's end)."""
     from fem import magnets_bounding_box
     from fem.sources import magnet_source
-    from pipeline.fem_stage import needle_arc
 
-    bounds = bounds or {}
     ctx = _config_setup(settings, root)
     cfg = ctx["cfg"]
+    points = reach(cfg)
     fem = dataclasses.replace(cfg.fem, solver="wire")
-    lo, _ = magnets_bounding_box(cfg.magnets)
+    lo, hi = magnets_bounding_box(cfg.magnets)
     x0, y0 = float(lo[0]), float(lo[1])  # the near edge's x, the near face's y
     dx = [v * 1e-3 - x0 for v in bounds.get("magnet_x_mm", (x0 * 1e3, x0 * 1e3))]
     dy = [v * 1e-3 - y0 for v in bounds.get("offset_mm", (y0 * 1e3, y0 * 1e3))]
-    pts = np.concatenate([needle_arc(cfg, c).points(np.linspace(0, cfg.sweep.arc_length, 301))
-                          for c in cfg.cases])
-    x_range = (pts[:, 0].min() - max(dx), pts[:, 0].max() - min(dx))
-    y_range = (pts[:, 1].min() - max(dy), pts[:, 1].max() - min(dy))
+    # a point p of a sample with the magnets moved by delta reads the table at p - delta
+    x_range = (points[:, 0].min() - max(dx), points[:, 0].max() - min(dx))
+    y_range = (points[:, 1].min() - max(dy), points[:, 1].max() - min(dy))
+    footprint = (x0, float(hi[0]), y0, float(hi[1])) if keep_out else None
     source = magnet_source(tuple(cfg.magnets), tuple(fem.source_cells))
     ctx.update(fem=fem, base_near_edge=(x0, y0),
-               plane=PlaneField.build(source, x_range, y_range))
+               plane=PlaneField.build(source, x_range, y_range, keep_out=footprint))
     ctx["fingerprint"] = {**ctx["fingerprint"], "solver": "wire",
-                          "mode": "measured arc (FE stage's needle)",
-                          "plane": [list(x_range), list(y_range), PLANE_SPACING]}
+                          "plane": [list(x_range), list(y_range), PLANE_SPACING, footprint]}
     return ctx
+
+
+def _measured_arcs(cfg):
+    """Points of the FE stage's needles: the arcs through the measured active deflections."""
+    import numpy as np
+
+    from pipeline.fem_stage import needle_arc
+
+    return np.concatenate([needle_arc(cfg, c).points(np.linspace(0, cfg.sweep.arc_length, 301))
+                           for c in cfg.cases])
+
+
+def _wire_setup(settings: dict, root: Path, bounds: dict | None = None) -> dict:
+    ctx = _plane_setup(settings, root, bounds or {}, _measured_arcs)
+    ctx["fingerprint"]["mode"] = "measured arc (FE stage's needle)"
+    return ctx
+
+
+def sample_magnets(ctx: dict, x: dict):
+    """(magnets, source field, steel B–H curve) of one sample: the config's magnets moved to
+    the sampled datums, their tabulated field moved with them, and the sampled steel."""
+    x0, y0 = ctx["base_near_edge"]
+    delta = (x.get("magnet_x_mm", x0 * 1e3) * 1e-3 - x0,
+             x.get("offset_mm", y0 * 1e3) * 1e-3 - y0, 0.0)
+    magnets = tuple(m.moved(delta) for m in ctx["cfg"].magnets)
+    if "Js_T" in x or "chi0" in x:
+        material = steel_curve(x.get("Js_T", 2.0), x.get("chi0", 100.0))
+    else:
+        from fem import needle_material
+
+        material = needle_material(ctx["fem"].bh_curve, ctx["fem"].linear_mur)
+    return magnets, ctx["plane"].moved(delta), material
 
 
 def wire_loads(ctx: dict, x: dict) -> list:
@@ -276,17 +325,7 @@ def wire_loads(ctx: dict, x: dict) -> list:
     from pipeline.reduce import depth_samples
 
     cfg, fem = ctx["cfg"], ctx["fem"]
-    x0, y0 = ctx["base_near_edge"]
-    delta = (x.get("magnet_x_mm", x0 * 1e3) * 1e-3 - x0,
-             x.get("offset_mm", y0 * 1e3) * 1e-3 - y0, 0.0)
-    magnets = tuple(m.moved(delta) for m in cfg.magnets)
-    field = ctx["plane"].moved(delta)
-    if "Js_T" in x or "chi0" in x:
-        material = steel_curve(x.get("Js_T", 2.0), x.get("chi0", 100.0))
-    else:
-        from fem import needle_material
-
-        material = needle_material(fem.bh_curve, fem.linear_mur)
+    magnets, field, material = sample_magnets(ctx, x)
     out = []
     for case in cfg.cases:
         arc = needle_arc(cfg, case)
@@ -315,7 +354,77 @@ WIRE = Model(
     about="wire-solver loads on the measured arc -> reduction -> fits -> needle model",
 )
 
-MODELS: dict[str, Model] = {m.name: m for m in (TOY, NEEDLE, WIRE)}
+# ----------------------------------------------------------------- coupled ---
+# The prediction with no measured input: per sample, the self-consistent loop of
+# pipeline.coupling (the magnetostatics on the model's own centre line at every solved
+# depth, iterated to a fixed point) with the thin-wire solver, the sample's magnets,
+# steel, tissue and β, and P recalibrated on the passive experiment as above. The loop
+# ends "converged" (the tip is an output), "snapped" (the needle reaches the magnet: a
+# physical outcome on the magnet's side, with no tip deflection) or "not_converged"
+# (the solver cannot take a shape, or no fixed point within the iterations). The tip
+# output is None unless converged; ``outcome_d0.38`` says which.
+
+#: outcome names of the coupled model (``outcome_<diameter tag>``)
+OUTCOMES = ("converged", "snapped", "not_converged")
+
+
+def _coupled_reach(cfg):
+    """The rectangle the coupled needles may occupy: from the base to the deepest solved
+    depth along x, and across, twice the largest passive deflection to either side (the
+    sample's P reproduces the passive experiment; the magnet pulls the other way, and a
+    needle that reaches it has snapped). The magnets' footprint is kept out of the table."""
+    import numpy as np
+
+    from fem import magnets_bounding_box
+
+    if magnets_bounding_box(cfg.magnets)[0][1] <= 0:
+        raise ValueError("model.config: the coupled model needs every magnet on the +y side "
+                         "of the needle line (near face at y > 0)")
+    far = 2.0 * max(c.passive_exp for c in cfg.cases)
+    return np.array([[0.0, -far, 0.0], [max(cfg.sweep.depths), far, 0.0]])
+
+
+def _coupled_setup(settings: dict, root: Path, bounds: dict | None = None) -> dict:
+    ctx = _plane_setup(settings, root, bounds or {}, _coupled_reach, keep_out=True)
+    ctx["fingerprint"]["mode"] = "self-consistent (the model's own needle)"
+    return ctx
+
+
+def _coupled_evaluate(ctx: dict, x: dict) -> dict[str, Any]:
+    import needle
+    from pipeline.coupling import run_coupled, wire_solver
+
+    cfg, fem = ctx["cfg"], ctx["fem"]
+    tissue, opts = needle_options(cfg, x)
+    magnets, field, material = sample_magnets(ctx, x)
+    solver = wire_solver(magnets, fem, material, field)
+    cases = tuple(dataclasses.replace(c, insertion_force=needle.force_for(
+        c.diameter, c.passive_exp, tissue, opts, guess=c.insertion_force)) for c in cfg.cases)
+    sample_cfg = dataclasses.replace(cfg, cases=cases, magnets=magnets, fem=fem,
+                                     tissue=tissue, model=opts)
+    out: dict[str, Any] = {}
+    for case, res in zip(cases, run_coupled(sample_cfg, solver=solver), strict=True):
+        d_mm, tag = case.diameter * 1e3, paths.diameter_tag(case.diameter)
+        out[tip_name(d_mm)] = (None if res.tip_deflection is None
+                               else float(opts.bevel_sign * res.tip_deflection * 1e3))
+        out[outcome_name(d_mm)] = res.status
+        out[f"iterations_{tag}"] = res.iterations
+        out[f"P_{tag}_mN"] = case.insertion_force * 1e3
+    return out
+
+
+COUPLED = Model(
+    name="coupled",
+    inputs=_WIRE_INPUTS,
+    settings={"config": "configs/paper_coupled.toml"},
+    setup=_coupled_setup,
+    evaluate=_coupled_evaluate,
+    targets=_needle_targets,
+    code=(*WIRE.code, "pipeline/coupling.py", "pipeline/config.py"),
+    about="the self-consistent loop (wire solver, the model's own needle) per sample",
+)
+
+MODELS: dict[str, Model] = {m.name: m for m in (TOY, NEEDLE, WIRE, COUPLED)}
 
 
 def _rooted(path: str, root: Path) -> Path:

@@ -175,7 +175,8 @@ def test_band_percentiles_of_a_known_distribution(tmp_path):
     out, _ = run(write(tmp_path, TOY_BANDS.format(n=n, seed=7)), tmp_path, "b")
     header, row = (out / "active_bands.csv").read_text().splitlines()
     assert header == ",".join(study_analysis.BANDS_COLUMNS)
-    _, p05, p50, p95, magnet, exp, inside = row.split(",")
+    _, p05, p50, p95, magnet, exp, inside, snapped, unresolved = row.split(",")
+    assert float(snapped) == 0 and float(unresolved) == 0
     for p, got in ((0.05, p05), (0.5, p50), (0.95, p95)):
         true = norm.ppf(p, MEAN, SD)
         # standard error of a sample quantile: sqrt(p (1 - p) / n) / f(x_p)
@@ -193,6 +194,50 @@ def test_band_percentiles_of_a_known_distribution(tmp_path):
     assert float(nxt["x1"][2]) == pytest.approx(0.9, abs=0.1)
     assert float(nxt["x2"][2]) == pytest.approx(0.1, abs=0.1)
     assert float(nxt["x1"][6]) > float(nxt["x2"][6])
+
+
+def test_snapped_samples_sit_below_every_deflection_in_the_band(tmp_path):
+    """The toy "snaps" below y = 0: P(snapped) = Φ(−μ/σ) ≈ 0.17, so p05 falls among the
+    snapped samples (written -inf) while p50 and p95 are those of the whole normal."""
+    n = 400
+    text = TOY_BANDS.format(n=n, seed=7).replace("active_exp_mm = 0.5",
+                                                 "active_exp_mm = 0.5\nsnap_below = 0.0")
+    out, _ = run(write(tmp_path, text), tmp_path, "snap")
+    row = (out / "active_bands.csv").read_text().splitlines()[1].split(",")
+    cols = dict(zip(study_analysis.BANDS_COLUMNS, row, strict=True))
+    prob = norm.cdf(0.0, MEAN, SD)
+    assert cols["p05_mm"] == "-inf"
+    for p in (0.5, 0.95):
+        true = norm.ppf(p, MEAN, SD)
+        se = np.sqrt(p * (1 - p) / n) / norm.pdf(true, MEAN, SD)
+        assert abs(float(cols[f"p{round(100 * p):02d}_mm"]) - true) < 3 * se
+    for key in ("prob_snapped", "prob_magnet_side"):
+        assert abs(float(cols[key]) - prob) < 3 * np.sqrt(prob * (1 - prob) / n), key
+    assert cols["exp_inside_band"] == "true" and float(cols["frac_not_converged"]) == 0
+    samples = (out / "samples.csv").read_text().splitlines()
+    assert samples[0].endswith("tip_d1.00_mm,outcome_d1.00")
+    # the side is decided by x1 (variance share 0.9): known, it fixes P(magnet side) to
+    # nearly 0 in its top tenth and to most samples in its bottom tenth
+    nxt = {r.split(",")[0]: dict(zip(study_analysis.MEASURE_COLUMNS, r.split(","), strict=True))
+           for r in (out / "measure_next.csv").read_text().splitlines()[1:]}
+    assert float(nxt["x1"]["S1_side"]) > 3 * float(nxt["x2"]["S1_side"])
+    assert float(nxt["x1"]["prob_magnet_side_if_known_min"]) < 0.02
+    assert float(nxt["x1"]["prob_magnet_side_if_known_max"]) > 0.6
+    assert nxt["x1"]["band_reduction_pct"] == ""  # an infinite band has no reduction
+
+
+def test_percentiles_with_snapped_and_unresolved_samples():
+    y = np.array([np.nan, -np.inf, -np.inf, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0])
+    finite = y[np.isfinite(y)]
+    got = study_analysis.percentiles(y, (5.0, 15.0, 50.0, 95.0))
+    assert got[0] == -np.inf and got[1] == -np.inf
+    # above the snapped mass the percentiles are numpy's over all resolved samples
+    ref = np.percentile(np.r_[-1e9, -1e9, finite], (50.0, 95.0))
+    np.testing.assert_allclose(got[2:], ref)
+    p05, p50, p95, magnet, snapped = study_analysis.band(y)
+    assert (magnet, snapped) == (0.2, 0.2)
+    np.testing.assert_allclose(study_analysis.percentiles(finite), np.percentile(finite,
+                                                                                study_analysis.BAND))
 
 
 def test_fixed_seed_reproduces_the_csv_byte_for_byte(tmp_path):
@@ -296,6 +341,73 @@ def test_tabulated_plane_field_is_the_moved_magnets_field():
     np.testing.assert_allclose(g2, g1, rtol=0, atol=1e-4 * np.abs(g1).max())
     with pytest.raises(ValueError, match="outside the tabulated plane"):
         plane.field_and_gradient(np.array([[0.3, 0.0, 0.0]]))
+
+
+def test_plane_field_stops_short_of_the_magnet_and_stays_accurate_near_it():
+    """With the magnets' footprint kept out, the table never spans a face (where the normal
+    field jumps): 2 mm below the near face and 2 mm beside the far end, the interpolated
+    field is within 1e-3 of the exact one; a point in the footprint is refused."""
+    from fem import magnets_bounding_box
+    from fem.sources import magnet_source
+    from pipeline.config import load_config
+    from pipeline.study_models import PlaneField
+
+    magnets = tuple(load_config(paths.DEFAULT_CONFIG).magnets)
+    cells = (2, 2, 2)
+    lo, hi = magnets_bounding_box(magnets)
+    plane = PlaneField.build(magnet_source(magnets, cells), (0.0, 0.16), (-0.04, 0.04),
+                             keep_out=(lo[0], hi[0], lo[1], hi[1]))
+    exact = magnet_source(magnets, cells)
+    n = 120
+    below = np.c_[np.linspace(lo[0] - 0.01, hi[0] + 0.01, n), np.full(n, lo[1] - 2e-3),
+                  np.zeros(n)]
+    beside = np.c_[np.full(n, hi[0] + 2e-3), np.linspace(lo[1] - 0.01, 0.04, n), np.zeros(n)]
+    for pts in (below, beside):
+        (h1, g1), (h2, g2) = exact.field_and_gradient(pts), plane.field_and_gradient(pts)
+        np.testing.assert_allclose(h2, h1, rtol=0, atol=1e-3 * np.abs(h1).max())
+        np.testing.assert_allclose(g2, g1, rtol=0, atol=1e-3 * np.abs(g1).max())
+    inside = np.array([[0.5 * (lo[0] + hi[0]), lo[1] + 1e-3, 0.0]])
+    with pytest.raises(ValueError, match="keep-out footprint"):
+        plane.field_and_gradient(inside)
+
+
+def _one_case_coupled_config(tmp_path: Path) -> Path:
+    """configs/paper_coupled.toml with its 0.64 mm case only and a coarse magnet model."""
+    text = (paths.ROOT / "configs" / "paper_coupled.toml").read_text()
+    head, *cases = text.split("\n[[cases]]\n")
+    one = head + "\n[[cases]]\n" + cases[-1]
+    path = tmp_path / "one_coupled.toml"
+    path.write_text(one.replace("[fem]\n", "[fem]\nsource_cells = [2, 2, 2]\n"))
+    return path
+
+
+def test_coupled_model_is_the_coupled_loop_with_the_tabulated_field(tmp_path):
+    """The coupled study model per sample = pipeline.coupling.run_coupled on the exact
+    source field, with P recalibrated the same way; and a snapping sample has no tip."""
+    import dataclasses
+
+    import needle
+    from pipeline import coupling
+    from pipeline.study_models import MODELS, needle_options
+
+    ctx = MODELS["coupled"].setup({"config": str(_one_case_coupled_config(tmp_path))},
+                                  paths.ROOT, {})
+    x = {"K_T_kN_per_m2": 10.0, "nu_T": 0.45, "beta_deg": 1.5}
+    got = MODELS["coupled"].evaluate(ctx, x)
+    cfg = ctx["cfg"]
+    tissue, opts = needle_options(cfg, x)
+    case = dataclasses.replace(cfg.cases[0], insertion_force=needle.force_for(
+        cfg.cases[0].diameter, cfg.cases[0].passive_exp, tissue, opts))
+    ref = coupling.run_coupled(dataclasses.replace(cfg, cases=(case,), tissue=tissue,
+                                                   model=opts))[0]
+    assert ref.status == got["outcome_d0.64"] == "converged"
+    assert got["iterations_d0.64"] == ref.iterations >= 2
+    assert got["tip_d0.64_mm"] > 10  # the bevel side
+    assert got["tip_d0.64_mm"] == pytest.approx(opts.bevel_sign * ref.tip_deflection * 1e3,
+                                                rel=1e-4)
+    snap = MODELS["coupled"].evaluate(ctx, {"K_T_kN_per_m2": 4.83, "nu_T": 0.49,
+                                            "beta_deg": 0.75})
+    assert snap["outcome_d0.64"] == "snapped" and snap["tip_d0.64_mm"] is None
 
 
 def test_wire_model_agrees_with_the_fe_fits_at_the_config_values(tmp_path):
