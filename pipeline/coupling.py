@@ -38,12 +38,13 @@ from pathlib import Path
 import numpy as np
 
 import needle
-from fem import NeedleArc, NeedlePolyline, arc_radius
+from fem import NeedleArc, NeedlePolyline
 from fem.study import DepthResult
 from fem.wire import WireError
 from pipeline import paths
 from pipeline.actuation import loads_actuation
 from pipeline.config import CouplingOptions
+from pipeline.fem_stage import case_needle
 
 __all__ = [
     "STATUSES",
@@ -176,16 +177,15 @@ def solve_all(solver: Solver, diameter: float, lines, depths) -> list[DepthResul
 
 
 def arc_loads(cfg, case, solver: Solver) -> list[DepthResult]:
-    """Loads at every solved depth on the measured arc (``mode = "measured_arc"``), each
-    depth a cut of the arc, through the same solver as the coupled loop."""
-    if case.arc_tip_deflection is None:
+    """Loads at every solved depth on the FE stage's needle (``mode = "measured_arc"``: the
+    arc through the measured deflection, or the case's centre line), each depth a cut of
+    it, through the same solver as the coupled loop."""
+    if case.centre_line_csv is None and case.arc_tip_deflection is None:
         raise ValueError(
             f"cases.arc_tip_deflection_mm: needed for the measured arc of "
             f"{case.diameter * 1e3:g} mm")
-    radius = arc_radius(cfg.sweep.arc_length, case.arc_tip_deflection,
-                        "cases.arc_tip_deflection_mm")
-    bend = -1 if cfg.sweep.arc_bend == "away" else 1
-    return [solver(NeedleArc(case.diameter, radius, bend, (float(L),)), float(L))
+    needle_ = case_needle(cfg.sweep, case)
+    return [solver(dataclasses.replace(needle_, cuts=(float(L),)), float(L))
             for L in cfg.sweep.depths]
 
 
