@@ -154,11 +154,16 @@ def segment_nodes(length: float, bin_width: float, diameter: float, fem: FemSett
     dens = 1.0 / h
     count = np.concatenate([[0.0], np.cumsum(0.5 * (dens[1:] + dens[:-1]) * np.diff(u))])
     ce = np.interp(edges, u, count)
-    nodes = [np.zeros(1)]
-    for k in range(nb):
-        m = max(1, int(math.ceil(ce[k + 1] - ce[k] - 1e-9)))
-        nodes.append(np.interp(np.linspace(ce[k], ce[k + 1], m + 1)[1:], count, u))
-    out = np.concatenate(nodes)
+    # within bin k, m_k equal steps in the cumulative count (np.linspace's arithmetic,
+    # vectorised over the bins: start + j·step, the last point exactly the bin's end)
+    m = np.maximum(1, np.ceil(np.diff(ce) - 1e-9).astype(int))
+    k = np.repeat(np.arange(nb), m)
+    j = np.arange(int(m.sum())) - np.repeat(np.cumsum(m) - m, m) + 1
+    step = np.diff(ce) / m
+    t = j * step[k] + ce[k]
+    last = j == m[k]
+    t[last] = ce[k[last] + 1]
+    out = np.concatenate([np.zeros(1), np.interp(t, count, u)])
     out[-1] = length
     return out
 

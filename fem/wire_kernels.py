@@ -7,6 +7,7 @@ import functools
 
 import numpy as np
 from scipy.interpolate import CubicSpline
+from scipy.spatial.distance import cdist
 from scipy.special import j1
 
 __all__ = ["disc_potential", "self_field_matrix", "transverse_factor"]
@@ -46,8 +47,9 @@ def disc_potential(r: np.ndarray, a: float, kind: str = "section_mean") -> np.nd
     near = zeta <= _ZETA_FAR
     out = np.empty_like(zeta)
     out[near] = _mean_disc_potential_table()(zeta[near])
-    zf = zeta[~near]
-    out[~near] = 1 / (4 * zf) - 1 / (8 * zf**3) + 5 / (32 * zf**5)
+    inv = 1.0 / zeta[~near]
+    w = inv * inv
+    out[~near] = inv * (0.25 - w * (0.125 - 0.15625 * w))  # 1/4ζ − 1/8ζ³ + 5/32ζ⁵
     return a * out
 
 
@@ -61,7 +63,7 @@ def self_field_matrix(needle, nodes: np.ndarray, kind: str) -> np.ndarray:
     """
     a = needle.diameter / 2
     c = needle.points(nodes)
-    r = np.linalg.norm(c[:, None, :] - c[None, :, :], axis=2)
+    r = cdist(c, c)
     P = disc_potential(r.ravel(), a, kind).reshape(r.shape)
     dP = np.diff(P, axis=0)  # (N, N+1): rows are Δᵀ P
     return -np.diff(dP, axis=1) / np.diff(nodes)[:, None]

@@ -370,9 +370,11 @@ OUTCOMES = ("converged", "snapped", "not_converged")
 
 def _coupled_reach(cfg):
     """The rectangle the coupled needles may occupy: from the base to the deepest solved
-    depth along x, and across, twice the largest passive deflection to either side (the
-    sample's P reproduces the passive experiment; the magnet pulls the other way, and a
-    needle that reaches it has snapped). The magnets' footprint is kept out of the table."""
+    depth along x, and across, 1.25 times the largest passive deflection to either side.
+    The sample's P reproduces the passive experiment and the magnet pulls the other way
+    (the bevel-side tips of the shipped bands study reach 1.02 times the passive one); a
+    needle that reaches a magnet has snapped. The magnets' footprint is kept out of the
+    table, and a needle point outside it is an error that says so."""
     import numpy as np
 
     from fem import magnets_bounding_box
@@ -380,7 +382,7 @@ def _coupled_reach(cfg):
     if magnets_bounding_box(cfg.magnets)[0][1] <= 0:
         raise ValueError("model.config: the coupled model needs every magnet on the +y side "
                          "of the needle line (near face at y > 0)")
-    far = 2.0 * max(c.passive_exp for c in cfg.cases)
+    far = 1.25 * max(c.passive_exp for c in cfg.cases)
     return np.array([[0.0, -far, 0.0], [max(cfg.sweep.depths), far, 0.0]])
 
 
