@@ -54,9 +54,9 @@ def bands_figure(rows: Sequence[Sequence[Any]], convergence, reference: dict, pa
                         "color": "C0"})
         text = f"{100 * magnet:.0f} % on\nmagnet side"
         if snapped:
-            text += f"\n({100 * snapped:.0f} % snap)"
-        ax.annotate(text, (x, lo), fontsize=6, xytext=(8, 0), textcoords="offset points",
-                    va="center")
+            text += f"\n({100 * snapped:.0f} % snapped)"
+        ax.annotate(text, (x, 0.5 * (lo + min(0.0, p95))), fontsize=6, xytext=(8, 0),
+                    textcoords="offset points", va="center")
         if exp is not None:
             ax.plot(x, exp, "kx", ms=6, label="experiment" if x == 0 else None)
         if paper is not None and len(paper) == len(rows):
@@ -64,21 +64,28 @@ def bands_figure(rows: Sequence[Sequence[Any]], convergence, reference: dict, pa
                     label="paper's model" if x == 0 else None)
     ax.axhline(0.0, color="0.4", lw=0.8)
     if any(r[1] == -math.inf for r in rows):
-        ax.axhline(bottom, color="0.6", lw=0.6, ls=":")
-        ax.text(-0.45, bottom, "snapped onto the magnet ↓", fontsize=6, va="bottom",
-                color="0.3")
+        ax.axhline(bottom, color="0.6", lw=0.6, ls=":",
+                   label="↓ snapped onto the magnet")
         ax.set_ylim(bottom - 5.0, None)
     ax.set_xticks(list(xs), [f"{d:.2f}" for d in ds])
-    ax.set_xlim(-0.5, len(rows) - 0.3)
+    ax.set_xlim(-0.5, len(rows) + 0.6)  # room on the right for the legend
     ax.set_xlabel("needle diameter (mm)")
     ax.set_ylabel("active tip deflection (mm)\n+ bevel side, − magnet side")
-    ax.legend(loc="best")
+    ax.legend(loc="upper right", fontsize=6)
     for k, d_mm in enumerate(ds):
         mine = [r for r in convergence if r[0] == d_mm]
         n = [r[1] for r in mine]
         for col, style in ((2, "v--"), (3, "o-"), (4, "^--")):
             axc.plot(n, [r[col] if math.isfinite(r[col]) else math.nan for r in mine], style,
                      color=f"C{k}", lw=0.8, ms=2.5, label=f"{d_mm:.2f} mm" if col == 3 else None)
+    if any(len(r) > 7 and r[7] > 0 for r in convergence):
+        axp = axc.twinx()
+        for k, d_mm in enumerate(ds):
+            mine = [r for r in convergence if r[0] == d_mm]
+            axp.plot([r[1] for r in mine], [r[7] for r in mine], "s:", color=f"C{k}", lw=0.8,
+                     ms=2.5)
+        axp.set_ylim(0.0, 1.0)
+        axp.set_ylabel("P(snapped) (dotted)")
     axc.set_xscale("log")
     counts = sorted({r[1] for r in convergence})
     axc.set_xticks(counts, [str(c) for c in counts], rotation=45)

@@ -372,7 +372,7 @@ def _coupled_reach(cfg):
     """The rectangle the coupled needles may occupy: from the base to the deepest solved
     depth along x, and across, 1.25 times the largest passive deflection to either side.
     The sample's P reproduces the passive experiment and the magnet pulls the other way
-    (the bevel-side tips of the shipped bands study reach 1.02 times the passive one); a
+    (the bevel-side tips of the shipped bands study reach 1.05 times the passive one); a
     needle that reaches a magnet has snapped. The magnets' footprint is kept out of the
     table, and a needle point outside it is an error that says so."""
     import numpy as np
