@@ -37,13 +37,22 @@ def _needle_size(needle: NeedleArc, fem: FemSettings) -> float:
     return needle.diameter / fem.needle_cells_across
 
 
+def _smallest_size(needle: NeedleArc, fem: FemSettings) -> float:
+    """The finest size any field asks for: at the needle, or in the tip zone when on."""
+    h = _needle_size(needle, fem)
+    if fem.tip_cells_across > 0:
+        h = min(h, needle.diameter / fem.tip_cells_across)
+    return h
+
+
 def mesh_geometry(
     magnets: tuple[Magnet, ...], needle: NeedleArc, fem: FemSettings, out_path: str | Path
 ) -> dict:
     """Build the gmsh OCC model and write a tetrahedral mesh (msh 4.1) to ``out_path``.
 
     The caller passes a temporary path (atomic writes happen pipeline-side). Returns
-    ``{"nodes", "tets", "seconds", "h_needle_m"}``. Mesh options are pinned (algorithm,
+    ``{"nodes", "tets", "seconds", "h_needle_m"}`` (``h_needle_m`` away from the tip
+    zone of ``fem.tip_cells_across``). Mesh options are pinned (algorithm,
     seed, threads, sizes) so that a rerun gives the same mesh.
     """
     import gmsh
@@ -93,7 +102,7 @@ def mesh_geometry(
             ("Mesh.MeshSizeFromPoints", 0),
             ("Mesh.MeshSizeFromCurvature", 0),
             ("Mesh.MeshSizeMax", fem.size_far),
-            ("Mesh.MeshSizeMin", 0.5 * h_n),
+            ("Mesh.MeshSizeMin", 0.5 * _smallest_size(needle, fem)),
             ("Mesh.Algorithm", 6),
             ("Mesh.Algorithm3D", 10),  # HXT, also on one thread
             ("Mesh.RandomSeed", fem.mesh_seed),
@@ -239,6 +248,18 @@ def _size_fields(gmsh, needle, magnets, fem: FemSettings, axis_curves, h_n: floa
         for name, v in zip(("XMax", "YMax", "ZMax"), hi, strict=True):
             f.setNumber(b, name, float(v))
         fields.append(b)
+    if fem.tip_cells_across > 0:
+        # Tip refinement: a ball about the tip of the deepest cut (steel and air alike),
+        # the size rising linearly to size_far over a further tip_zone.
+        ball = f.add("Ball")
+        f.setNumber(ball, "Radius", fem.tip_zone)
+        f.setNumber(ball, "Thickness", fem.tip_zone)
+        f.setNumber(ball, "VIn", needle.diameter / fem.tip_cells_across)
+        f.setNumber(ball, "VOut", fem.size_far)
+        tip = needle.points([needle.cuts[-1]])[0]
+        for name, v in zip(("XCenter", "YCenter", "ZCenter"), tip, strict=True):
+            f.setNumber(ball, name, float(v))
+        fields.append(ball)
     fmin = f.add("Min")
     f.setNumbers(fmin, "FieldsList", fields)
     f.setAsBackgroundMesh(fmin)

@@ -149,8 +149,12 @@ class FemSettings:
     Mesh sizes: ``needle_cells_across`` elements across the needle diameter (h = d/n at
     the needle), growing linearly with distance from the needle axis at rate
     ``size_growth`` up to ``size_far``; ``size_magnet`` inside the magnets; air box
-    ``air_margin`` beyond magnets and needle. Field: ``formulation`` "reduced" (H = H_s −
-    ∇φ_r with the closed-form source) or "total"; ``far_field`` on the box. Steel:
+    ``air_margin`` beyond magnets and needle. Optional tip refinement (a verification
+    study, off at ``tip_cells_across = 0``): ``tip_cells_across`` elements across the
+    diameter (steel and air) within ``tip_zone`` of the tip of the needle's deepest cut,
+    the size rising linearly to ``size_far`` over a further ``tip_zone``. Field:
+    ``formulation`` "reduced" (H = H_s − ∇φ_r with the closed-form source) or "total";
+    ``far_field`` on the box. Steel:
     ``bh_curve`` (shipped name or CSV path) or ``linear_mur``. Newton: loads settled to
     ``newton_rtol`` in two successive steps and residual below ``newton_residual_rtol``
     within ``newton_max_iter`` steps; nodes within ``tip_patch_diameters`` of the needle's
@@ -174,6 +178,10 @@ class FemSettings:
     air_margin: float = dataclasses.field(default=0.05, metadata={"unit": "mm", "gt": 0.0})
     needle_cells_across: float = dataclasses.field(default=4.0, metadata={"ge": 1.0})
     size_growth: float = dataclasses.field(default=0.5, metadata={"gt": 0.0, "le": 2.0})
+    tip_cells_across: float = dataclasses.field(default=0.0, metadata={"ge": 0.0, "le": 100.0})
+    tip_zone: float = dataclasses.field(
+        default=2e-3, metadata={"unit": "mm", "gt": 0.0, "le": 0.05}
+    )
     size_magnet: float = dataclasses.field(default=6e-3, metadata={"unit": "mm", "gt": 0.0})
     size_far: float = dataclasses.field(default=15e-3, metadata={"unit": "mm", "gt": 0.0})
     formulation: str = dataclasses.field(
@@ -227,6 +235,13 @@ class FemSettings:
     def __post_init__(self):
         if self.size_magnet > self.size_far:
             raise ValueError("size_magnet_mm: must not exceed size_far_mm")
+        if self.tip_cells_across != 0.0 and not self.tip_cells_across > self.needle_cells_across:
+            raise ValueError(
+                f"tip_cells_across = {self.tip_cells_across:g}: must be 0 (off) or more than "
+                f"needle_cells_across ({self.needle_cells_across:g})"
+            )
+        if not self.tip_zone > 0.0:
+            raise ValueError(f"tip_zone_mm = {self.tip_zone * 1e3:g}: must be > 0 mm")
         if len(self.source_cells) != 3:
             raise ValueError(
                 "source_cells: needs 3 integers (cells of each magnet along its 3 directions)"

@@ -50,7 +50,8 @@ def config_hash(cfg: Config) -> str:
 
 
 #: ``[fem]`` keys that shape the mesh. Everything else in ``[fem]`` (solver tolerances,
-#: load bins, VTU output) changes the sweep but not the mesh.
+#: load bins, VTU output) changes the sweep but not the mesh. The tip refinement's keys
+#: enter the mesh stamp only when it is on (the default leaves the stamp as it was).
 MESH_KEYS = (
     "air_margin_mm",
     "needle_cells_across",
@@ -59,7 +60,10 @@ MESH_KEYS = (
     "size_far_mm",
     "mesh_seed",
     "mesh_threads",
+    "tip_cells_across",
+    "tip_zone_mm",
 )
+_TIP_KEYS = ("tip_cells_across", "tip_zone_mm")
 
 
 def user_files(cfg: Config) -> dict[str, Path]:
@@ -85,6 +89,8 @@ def _stage_inputs(cfg: Config) -> dict[str, Any]:
     files = user_files(cfg)
     bh = {"bh_curve_sha256": _file_sha(files.get("fem.bh_curve"))}
     mesh_fem = {k: v for k, v in r["fem"].items() if k in MESH_KEYS}
+    if cfg.fem.tip_cells_across == 0.0:
+        mesh_fem = {k: v for k, v in mesh_fem.items() if k not in _TIP_KEYS}
     stamps = {}
     for i, (case, raw) in enumerate(zip(cfg.cases, r["cases"], strict=True)):
         geom = {k: raw.get(k) for k in ("diameter_mm", "arc_tip_deflection_mm")}

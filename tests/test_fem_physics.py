@@ -202,6 +202,41 @@ def test_mesh_is_repeatable(tmp_path):
     assert all(np.array_equal(x.data, y.data) for x, y in zip(ma.cells, mb.cells, strict=True))
 
 
+def _needle_edges(path, nd, n_magnets=1):
+    """Longest edge (m) of each needle element and its centroid's distance (m) to the tip."""
+    mesh = load_mesh(path, n_magnets, len(nd.cuts))
+    el = np.concatenate([mesh.groups[f"needle_{k}"] for k in range(len(nd.cuts))])
+    p, t = mesh.p, mesh.t[:, el]
+    pairs = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
+    h = np.max([np.linalg.norm(p[:, t[a]] - p[:, t[b]], axis=0) for a, b in pairs], axis=0)
+    u = np.linalg.norm(p[:, t].mean(axis=1).T - nd.points([nd.cuts[-1]])[0], axis=1)
+    return h, u
+
+
+def test_tip_refinement_is_local(tmp_path):
+    """tip_cells_across refines the needle within tip_zone of the deepest cut's tip only."""
+    nd = NeedleArc(3.8e-4, arc_radius(0.15, 0.0275), -1, (0.01, 0.02))
+    coarse = FemSettings(
+        needle_cells_across=2.0, size_growth=1.0, size_magnet=10e-3, size_far=20e-3
+    )
+    tip = dataclasses.replace(coarse, tip_cells_across=4.0, tip_zone=0.5e-3)
+    (h0, u0), (h1, u1) = (
+        _needle_edges(_mesh(tmp_path / f"{i}.msh", nd, fem), nd)
+        for i, fem in enumerate((coarse, tip))
+    )
+    near0, near1 = h0[u0 < 0.5e-3].mean(), h1[u1 < 0.5e-3].mean()
+    assert near1 < 0.6 * near0  # 0.15 against 0.33 mm
+    assert h1.min() >= 0.5 * nd.diameter / 4 - 1e-12  # Mesh.MeshSizeMin lets the tip size through
+    far0, far1 = u0 > 4e-3, u1 > 4e-3  # beyond the zone and its transition
+    assert h1[far1].mean() == pytest.approx(h0[far0].mean(), rel=0.05)
+    assert far1.sum() == pytest.approx(far0.sum(), rel=0.05)
+
+
+def _mesh(path, nd, fem):
+    mesh_geometry((PAPER_MAGNET,), nd, fem, path)
+    return path
+
+
 # A cylinder magnet of about the paper block's volume, its axis along the magnetisation,
 # its near face 14.2 mm from the needle line like the block's.
 CYLINDER = Magnet(

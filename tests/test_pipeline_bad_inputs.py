@@ -113,6 +113,14 @@ CASES = {
     "unknown_key": (config_case(edit("diameter_mm = 0.38", "diamter_mm = 0.38")), "diamter_mm"),
     "missing_key": (config_case(edit("insertion_force_mN = 10.0\n", "")), "insertion_force_mN"),
     "wrong_type": (config_case(edit("size_far_mm = 25.0", 'size_far_mm = "25"')), "size_far_mm"),
+    "negative_tip_cells": (
+        config_case(edit("size_far_mm = 25.0", "size_far_mm = 25.0\ntip_cells_across = -8.0")),
+        "fem.tip_cells_across",
+    ),
+    "tip_cells_not_finer": (
+        config_case(edit("size_far_mm = 25.0", "size_far_mm = 25.0\ntip_cells_across = 1.5")),
+        "tip_cells_across",
+    ),
     "negative_diameter": (
         config_case(edit("diameter_mm = 0.38", "diameter_mm = -0.38")),
         "cases[0].diameter_mm",
