@@ -5,9 +5,12 @@
   bh       the B-H assumption (chi0, Js) and a linear mu_r
   fig7     the Fig. 7 picture from a sweep's load files (after bench/bench_fem.py --out DIR)
   aircheck the §3.3 in-air check: q(s), stage-2 point loads and the cantilever deflection
+  tip      the tip point load on refined meshes (tip_cells_across) against the wire solver,
+           one diameter at one depth (default 0.64 mm at 90 mm); also writes a CSV
 
-Usage: PYTHONPATH=. python scripts/fem_studies.py STUDY [--out DIR]
-Prints a Markdown table; figures go to docs/img/fem-*.png.
+Usage: PYTHONPATH=. python scripts/fem_studies.py STUDY [--config FILE]
+Prints a Markdown table; figures go to docs/img/fem-*.png, the tip study's table to
+results/fem_studies/tip_d<diameter>_L<depth>.csv (or --csv FILE).
 """
 
 from __future__ import annotations
@@ -20,11 +23,14 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.constants import mu_0
 
 from fem import NeedleArc, arc_radius, mesh_geometry  # noqa: E402
+from fem.assembly import element_fields  # noqa: E402
 from fem.study import NeedleStudy  # noqa: E402
 from pipeline import fem_stage, paths  # noqa: E402
 from pipeline.config import load_config  # noqa: E402
+from pipeline.io import write_csv  # noqa: E402
 
 IMG = Path(__file__).resolve().parent.parent / "docs" / "img"
 
@@ -213,11 +219,181 @@ def study_aircheck(cfg, tmp):
         print(f"  from F1, X1, F2: {w2 * 1e3:.2f} mm")
 
 
+#: The tip study's meshes: (label, needle_cells_across, tip_cells_across); tip zone 2 mm.
+TIP_MESHES = (
+    ("4 across (default)", 4.0, 0.0),
+    ("4, 8 across within 2 mm of the tip", 4.0, 8.0),
+    ("6 across", 6.0, 0.0),
+    ("6, 12 across within 2 mm of the tip", 6.0, 12.0),
+)
+TIP_COLUMNS = (
+    "mesh",
+    "nodes",
+    "tets",
+    "tip_load_mN",
+    "Mt_term_mN",
+    "Mn_term_mN",
+    "base_moment_uNm",
+    "N_perp",
+    "newton_iterations",
+    "mesh_seconds",
+    "solve_seconds",
+)
+
+
+def _tip_terms(depth, u, w, M, H, Hext, t, n, end_bin):
+    """The last bin's couple per length split into mu0 A<M_t H_n,ext> and -mu0 A<M_n H_t,ext>
+    (N/m, i.e. the two parts of the tip point load), and the effective transverse factor
+    (H_n,ext - h_n)/M_n of the means 10-20 mm from the tip. u: distance to the tip (m) of
+    each piece, w: its volume (m3), vectors (k, 3) in global coordinates."""
+    dot = lambda a, b: np.einsum("ki,ki->k", a, b)  # noqa: E731
+    Mt, Mn = dot(M, t), dot(M, n)
+    last = u < end_bin
+    mt = mu_0 * np.sum(w[last] * Mt[last] * dot(Hext, n)[last]) / end_bin
+    mn = -mu_0 * np.sum(w[last] * Mn[last] * dot(Hext, t)[last]) / end_bin
+    band = (u >= 10e-3) & (u < 20e-3)
+
+    def mean(q):
+        return np.sum(w[band] * q[band]) / np.sum(w[band])
+
+    n_perp = (mean(dot(Hext, n)) - mean(dot(H, n))) / mean(Mn) if band.any() else float("nan")
+    return float(mt), float(mn), float(n_perp)
+
+
+def _tip_fe(cfg, magnets, needle, fem, tmp):
+    mesh = Path(tmp) / f"tip{time.perf_counter_ns()}.msh"
+    info = mesh_geometry(magnets, needle, fem, mesh)
+    t0 = time.perf_counter()
+    study = NeedleStudy(mesh, magnets, needle, fem)
+    k = len(needle.cuts) - 1
+    sol = study.solve_cut(k)
+    res = study.loads(k, sol)
+    solve_s = time.perf_counter() - t0
+    mesh.unlink()
+    prob, act = study.prob, sol.active
+    sel = prob.seg_of_element <= k
+    s = study.s_el[sel]
+    H = element_fields(prob, sol.phi, act) + prob.h_source[act]
+    w = prob.vol[act] * study.seg_factor[k]  # the volume correction of the loads
+    mt, mn, n_perp = _tip_terms(
+        needle.length,
+        needle.length - s,
+        w,
+        sol.M,
+        H,
+        study.H_ext[sel],
+        needle.tangent(s),
+        needle.normal(s),
+        fem.bin_width,
+    )
+    return {
+        "nodes": info["nodes"],
+        "tets": info["tets"],
+        "tip_load_mN": res.tip_point * 1e3,
+        "Mt_term_mN": mt * 1e3,
+        "Mn_term_mN": mn * 1e3,
+        "base_moment_uNm": res.info["base_moment_Nm"] * 1e6,
+        "N_perp": n_perp,
+        "newton_iterations": sol.iterations,
+        "mesh_seconds": info["seconds"],
+        "solve_seconds": solve_s,
+    }
+
+
+def _tip_wire(magnets, needle, fem):
+    from fem import wire
+    from fem.wire_kernels import transverse_factor
+
+    t0 = time.perf_counter()
+    fem = dataclasses.replace(fem, solver="wire")
+    state = wire.prepare(magnets, needle, fem)
+    sol = wire.solve_wire(state, needle.length)
+    res = wire.depth_result(state, sol)
+    seconds = time.perf_counter() - t0
+    nodes = sol.nodes
+    sg, _ = wire.gauss_points(nodes)
+    H, _ = state.table.at(sg.ravel())
+    Hext = H.reshape(len(sg), -1, 3).mean(axis=1)  # mean over the Gauss points
+    t, n = sol.frame[:, 0], sol.frame[:, 1]
+    w = np.pi * needle.diameter**2 / 4 * np.diff(nodes)
+    mid = 0.5 * (nodes[1:] + nodes[:-1])
+    npp = transverse_factor(nodes, needle.diameter / 2, fem.wire_transverse)
+    # h_n = H_n,ext - N M_n on each segment: the factor is the wire's own.
+    h = Hext - (npp * np.einsum("ki,ki->k", sol.M, n))[:, None] * n
+    mt, mn, n_perp = _tip_terms(
+        needle.length, needle.length - mid, w, sol.M, h, Hext, t, n, fem.bin_width
+    )
+    return {
+        "tip_load_mN": res.tip_point * 1e3,
+        "Mt_term_mN": mt * 1e3,
+        "Mn_term_mN": mn * 1e3,
+        "base_moment_uNm": res.info["base_moment_Nm"] * 1e6,
+        "N_perp": n_perp,
+        "newton_iterations": sol.iterations,
+        "solve_seconds": seconds,
+    }
+
+
+def study_tip(cfg, tmp, diameter, depth, csv_path=None):
+    """FE meshes of TIP_MESHES and the wire solver at one (diameter, depth); the needle is the
+    case's arc cut at the sweep depths up to ``depth`` (the last cut is the tip)."""
+    case = next((c for c in cfg.cases if abs(c.diameter - diameter) < 1e-9), None)
+    if case is None:
+        raise SystemExit(f"--diameter-mm {diameter * 1e3:g}: not a case of the config")
+    full = fem_stage.case_needle(cfg.sweep, case)
+    cuts = tuple(d for d in cfg.sweep.depths if d <= depth + 1e-12)
+    if not cuts or abs(cuts[-1] - depth) > 1e-9:
+        raise SystemExit(f"--depth-mm {depth * 1e3:g}: not one of the sweep's depths")
+    needle = NeedleArc(full.diameter, full.radius, full.bend, cuts)
+    magnets = tuple(cfg.magnets)
+    rows = []
+    for label, across, tip in TIP_MESHES:
+        fem = dataclasses.replace(
+            cfg.fem,
+            needle_cells_across=across,
+            tip_cells_across=tip,
+            tip_zone=2e-3,
+            vtu_depths=(),
+        )
+        rows.append({"mesh": label, **_tip_fe(cfg, magnets, needle, fem, tmp)})
+        _tip_print(rows[-1])
+    rows.append(
+        {"mesh": f"wire ({cfg.fem.wire_transverse})", **_tip_wire(magnets, needle, cfg.fem)}
+    )
+    _tip_print(rows[-1])
+    if csv_path is None:
+        tag = f"tip_{paths.diameter_tag(diameter)}_{paths.depth_tag(depth)}.csv"
+        csv_path = paths.RESULTS / "fem_studies" / tag
+    csv_path.parent.mkdir(parents=True, exist_ok=True)
+    write_csv(csv_path, TIP_COLUMNS, [[r.get(c) for c in TIP_COLUMNS] for r in rows])
+    print(f"\n{diameter * 1e3:g} mm at {depth * 1e3:g} mm ({csv_path}):\n")
+    print("| mesh | nodes | tip mN | M_t term | M_n term | M0 µN·m | N⊥ | mesh s | solve s |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        nodes = f"{r['nodes']:,}".replace(",", " ") if "nodes" in r else ""
+        mesh_s = f"{r['mesh_seconds']:.0f}" if "mesh_seconds" in r else ""
+        print(
+            f"| {r['mesh']} | {nodes} | {r['tip_load_mN']:.2f} | {r['Mt_term_mN']:.2f} | "
+            f"{r['Mn_term_mN']:+.2f} | {r['base_moment_uNm']:.0f} | {r['N_perp']:.3f} | "
+            f"{mesh_s} | {r['solve_seconds']:.1f} |"
+        )
+
+
+def _tip_print(r):
+    print(
+        f"## {r['mesh']}: " + " ".join(f"{k}={v}" for k, v in r.items() if k != "mesh"),
+        flush=True,
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("study", choices=("refine", "box", "bh", "fig7", "aircheck"))
+    ap.add_argument("study", choices=("refine", "box", "bh", "fig7", "aircheck", "tip"))
     ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"))
     ap.add_argument("--forces", type=Path, default=None, help="fig7: folder of L*.csv")
+    ap.add_argument("--diameter-mm", type=float, default=0.64, help="tip: the case's diameter")
+    ap.add_argument("--depth-mm", type=float, default=90.0, help="tip: one of the sweep depths")
+    ap.add_argument("--csv", type=Path, default=None, help="tip: CSV path")
     args = ap.parse_args()
     cfg = load_config(args.config)
     with tempfile.TemporaryDirectory() as tmp:
@@ -229,6 +405,8 @@ def main() -> None:
             study_bh(cfg, tmp)
         elif args.study == "fig7":
             study_fig7(args.forces)
+        elif args.study == "tip":
+            study_tip(cfg, tmp, args.diameter_mm * 1e-3, args.depth_mm * 1e-3, args.csv)
         else:
             study_aircheck(cfg, tmp)
 
