@@ -219,15 +219,21 @@ def study_aircheck(cfg, tmp):
         print(f"  from F1, X1, F2: {w2 * 1e3:.2f} mm")
 
 
-#: The tip study's meshes: (label, needle_cells_across, tip_cells_across); tip zone 2 mm.
+#: The tip study's meshes: (label, needle_cells_across, tip_cells_across,
+#: tip_patch_diameters); tip zone 2 mm. The refined meshes use a tip patch of 1 d: the
+#: patch's direct solve on the refined ball takes most of the time at 3 d (over 25 min
+#: at 6 + 12 across), and the patch does not change the converged field (the second row
+#: checks this on the default mesh).
 TIP_MESHES = (
-    ("4 across (default)", 4.0, 0.0),
-    ("4, 8 across within 2 mm of the tip", 4.0, 8.0),
-    ("6 across", 6.0, 0.0),
-    ("6, 12 across within 2 mm of the tip", 6.0, 12.0),
+    ("4 across (default)", 4.0, 0.0, 3.0),
+    ("4 across, tip patch 1 d", 4.0, 0.0, 1.0),
+    ("4, 8 across within 2 mm of the tip", 4.0, 8.0, 1.0),
+    ("6 across", 6.0, 0.0, 3.0),
+    ("6, 12 across within 2 mm of the tip", 6.0, 12.0, 1.0),
 )
 TIP_COLUMNS = (
     "mesh",
+    "tip_patch_diameters",
     "nodes",
     "tets",
     "tip_load_mN",
@@ -347,15 +353,17 @@ def study_tip(cfg, tmp, diameter, depth, csv_path=None):
     needle = NeedleArc(full.diameter, full.radius, full.bend, cuts)
     magnets = tuple(cfg.magnets)
     rows = []
-    for label, across, tip in TIP_MESHES:
+    for label, across, tip, patch in TIP_MESHES:
         fem = dataclasses.replace(
             cfg.fem,
             needle_cells_across=across,
             tip_cells_across=tip,
             tip_zone=2e-3,
+            tip_patch_diameters=patch,
             vtu_depths=(),
         )
-        rows.append({"mesh": label, **_tip_fe(cfg, magnets, needle, fem, tmp)})
+        fe = _tip_fe(cfg, magnets, needle, fem, tmp)
+        rows.append({"mesh": label, "tip_patch_diameters": patch, **fe})
         _tip_print(rows[-1])
     rows.append(
         {"mesh": f"wire ({cfg.fem.wire_transverse})", **_tip_wire(magnets, needle, cfg.fem)}
