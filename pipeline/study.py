@@ -195,19 +195,32 @@ def _mean_finite(values: list[float]) -> float:
     return float(np.mean(finite)) if finite else math.nan
 
 
+#: glibc settings of the local workers (see :func:`_dask_map`): trim the heap only above
+#: 256 MiB, and serve allocations below 32 MiB (glibc's largest mmap threshold) from it.
+WORKER_MALLOC = {"MALLOC_TRIM_THRESHOLD_": 268435456, "MALLOC_MMAP_THRESHOLD_": 33554432}
+
+
 def _dask_map(study: Study, context: dict, rows: list[dict], todo: list[int], workers: int,
               scheduler: str | None):
     """Yield (row index, outputs, seconds) as the evaluations finish on a Dask cluster."""
     import logging
 
+    import dask
     from distributed import Client, LocalCluster, as_completed
 
     cluster = None
     if scheduler is None:
         for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
             os.environ.setdefault(var, "1")  # inherited by the worker processes
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=logging.ERROR)
+        # Dask starts its workers with MALLOC_TRIM_THRESHOLD_ = 64 KiB, which also turns
+        # off glibc's adaptive mmap threshold: every temporary array above 128 KiB (the
+        # wire solver's N x N matrices) is then mapped afresh and page-faulted, and a
+        # coupled sample cost 1.6x its in-process CPU time. Heap reuse restores it.
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": {
+                **dask.config.get("distributed.nanny.pre-spawn-environ", {}),
+                **WORKER_MALLOC}}):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=":0", silence_logs=logging.ERROR)
         client = Client(cluster)
     else:
         client = Client(scheduler)
