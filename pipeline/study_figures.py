@@ -43,8 +43,7 @@ def bands_figure(rows: Sequence[Sequence[Any]], convergence, reference: dict, pa
               and math.isfinite(v)] + list(paper or [])
     bottom = min(finite + [0.0]) - 8.0  # where a snapped percentile is drawn
     for x, row in zip(xs, rows, strict=True):
-        _, p05, p50, p95, magnet, exp = row[:6]
-        snapped = row[7] if len(row) > 7 else 0.0
+        _, p05, p50, p95, magnet, exp, _, snapped, _ = row
         lo, mid = (bottom if v == -math.inf else v for v in (p05, p50))
         ax.plot([x, x], [lo, p95], "-", color="C0", lw=6, alpha=0.4,
                 label="5–95 % band" if x == 0 else None)
@@ -78,7 +77,7 @@ def bands_figure(rows: Sequence[Sequence[Any]], convergence, reference: dict, pa
         for col, style in ((2, "v--"), (3, "o-"), (4, "^--")):
             axc.plot(n, [r[col] if math.isfinite(r[col]) else math.nan for r in mine], style,
                      color=f"C{k}", lw=0.8, ms=2.5, label=f"{d_mm:.2f} mm" if col == 3 else None)
-    if any(len(r) > 7 and r[7] > 0 for r in convergence):
+    if any(r[7] > 0 for r in convergence):
         axp = axc.twinx()
         for k, d_mm in enumerate(ds):
             mine = [r for r in convergence if r[0] == d_mm]

@@ -362,11 +362,7 @@ WIRE = Model(
 # ends "converged" (the tip is an output), "snapped" (the needle reaches the magnet: a
 # physical outcome on the magnet's side, with no tip deflection) or "not_converged"
 # (the solver cannot take a shape, or no fixed point within the iterations). The tip
-# output is None unless converged; ``outcome_d0.38`` says which.
-
-#: outcome names of the coupled model (``outcome_<diameter tag>``)
-OUTCOMES = ("converged", "snapped", "not_converged")
-
+# output is None unless converged; ``outcome_d0.38`` says which (pipeline.coupling.STATUSES).
 
 def _coupled_reach(cfg):
     """The rectangle the coupled needles may occupy: from the base to the deepest solved
