@@ -15,13 +15,24 @@ on every depth of the config, and writes
   and the tip point load against depth;
 * the load tables of both solvers under ``results/bench/fe_vs_wire/{fe,wire}/d*/``.
 
+``--refined`` compares the wire with a refined FE instead (:data:`REFINED`: 6 elements
+across the needle, 12 within 2 mm of the tip, one mesh per depth whose needle ends at that
+depth), into ``results/bench/fe_vs_wire_refined.json`` / ``_depths.csv`` / ``_q.png``;
+the depths run on a Dask LocalCluster (``--workers``, default 2), deepest first, and a
+depth already solved with the same settings (``fe/settings.json`` in the work folder) is
+read back, so an interrupted run resumes. Each row also carries the default FE of
+``results/bench/fe_vs_wire/`` (run first, by ``make bench-wire``) where it exists, to
+show how far the FE itself moved. About 1.5 h on 2 cores; not part of ``make bench``.
+
 Usage: PYTHONPATH=. python bench/bench_wire.py [--config configs/paper.toml] [--out DIR]
+       [--refined [--workers N]]
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import sys
 import time
 from pathlib import Path
@@ -33,11 +44,16 @@ from pipeline import fem_stage, paths, stages
 from pipeline.config import load_config
 from pipeline.io import read_columns, write_csv, write_json
 from pipeline.plotting import DOUBLE, save, subplots
+from pipeline.study import dask_client
 
 #: Section-moment stations per depth (the base and 9 more, equally spaced).
 STATIONS = 10
 #: Depths of the q(s) plot (mm).
 PLOT_DEPTHS_MM = (30.0, 90.0, 150.0)
+#: The refined FE reference of ``--refined``: the finest mesh of the tip study
+#: (``scripts/fem_studies.py tip``; docs/fem-verification.md §9).
+REFINED = {"needle_cells_across": 6.0, "tip_cells_across": 12.0, "tip_zone": 2e-3,
+           "tip_patch_diameters": 1.0}
 
 
 def section_moments(path: Path, depth: float) -> tuple[np.ndarray, float]:
@@ -65,6 +81,67 @@ def run(cfg, case, solver: str, out: Path) -> float:
     seconds = time.perf_counter() - t0
     stages.run_loads(cfg, out / "forces" / tag, out / "loads" / f"{tag}.csv")
     return seconds
+
+
+def refined_settings(fem, **override):
+    """The FE settings of the refined reference: ``fem`` with :data:`REFINED` (updated by
+    ``override``), no VTU."""
+    return dataclasses.replace(fem, solver="fe", vtu_depths=(), **{**REFINED, **override})
+
+
+def run_refined_depth(magnets, fem, sweep_, case, depth: float, forces: Path) -> dict:
+    """One depth on its own refined mesh (the needle ends at ``depth``), through the
+    pipeline's own mesh and sweep; writes ``forces``/<depth tag>.csv and a JSON beside it
+    with the wall seconds and the mesh size. Returns that record."""
+    import tempfile
+
+    one = dataclasses.replace(sweep_, depths=(depth,))
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        mesh = Path(tmp) / "depth.msh"
+        info = fem_stage.build_mesh(magnets, fem, one, case, mesh)
+        fem_stage.sweep(magnets, fem, one, case, mesh, forces, Path(tmp) / "fields")
+    rec = {"seconds": round(time.perf_counter() - t0, 2), "nodes": info["nodes"],
+           "tets": info["tets"]}
+    write_json(forces / f"{paths.depth_tag(depth)}.json", rec)
+    return rec
+
+
+def run_refined(cfg, work: Path, workers: int, fem) -> float:
+    """Every (diameter, depth) of the config on its refined mesh (settings ``fem``), on
+    Dask; the total of the per-depth wall seconds (resumed depths count with the seconds
+    they took)."""
+    stamp = work / "settings.json"
+    settings = {"config": cfg.name, **{k: getattr(fem, k) for k in sorted(REFINED)},
+                "needle_cells_across_default": cfg.fem.needle_cells_across}
+    if stamp.exists() and json.loads(stamp.read_text()) != settings:
+        raise SystemExit(f"{work}: solved with other settings ({stamp}); remove it to rerun")
+    write_json(stamp, settings)
+    jobs, done = [], []
+    for case in cfg.cases:
+        forces = work / "forces" / paths.diameter_tag(case.diameter)
+        for depth in cfg.sweep.depths:
+            rec = forces / f"{paths.depth_tag(depth)}.json"
+            if rec.exists() and rec.with_suffix(".csv").exists():
+                done.append(json.loads(rec.read_text()))
+            else:
+                jobs.append((case, depth, forces))
+    print(f"refined FE: {len(done)} depths already solved, {len(jobs)} to run", file=sys.stderr)
+    if jobs:
+        from distributed import as_completed
+        from tqdm import tqdm
+
+        jobs.sort(key=lambda j: -j[1])  # the deepest (largest) first
+        with dask_client(workers) as client, tqdm(total=len(jobs), desc="refined FE",
+                                                  unit="depth", file=sys.stderr) as bar:
+            futures = [client.submit(run_refined_depth, tuple(cfg.magnets), fem, cfg.sweep,
+                                     c, d, f, pure=False, priority=-i)
+                       for i, (c, d, f) in enumerate(jobs)]
+            for _, rec in as_completed(futures, with_results=True):
+                done.append(rec)
+                bar.set_postfix(nodes=rec["nodes"], seconds=rec["seconds"])
+                bar.update(1)
+    return float(sum(r["seconds"] for r in done))
 
 
 def plot(cfg, out: Path, png: Path) -> None:
@@ -108,24 +185,10 @@ def plot(cfg, out: Path, png: Path) -> None:
     save(fig, png, pdf=False)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--config", type=Path, default=paths.DEFAULT_CONFIG)
-    ap.add_argument("--out", type=Path, default=paths.RESULTS / "bench")
-    ap.add_argument("--plot-only", action="store_true", help="redraw from the tables in OUT")
-    args = ap.parse_args()
-    cfg = load_config(args.config)
-    work = args.out / "fe_vs_wire"
-    if args.plot_only:
-        plot(cfg, work, args.out / "fe_vs_wire_q.png")
-        return
-    seconds = {"fe": 0.0, "wire": 0.0}
-    for case in cfg.cases:
-        for solver in ("fe", "wire"):
-            s = run(cfg, case, solver, work / solver)
-            seconds[solver] += s
-            print(f"{paths.diameter_tag(case.diameter)} {solver}: {s:.1f} s", file=sys.stderr)
-    n_depths = len(cfg.cases) * len(cfg.sweep.depths)
+def compare(cfg, work: Path, default_fe: Path | None = None):
+    """Per-depth rows of the FE (``work``/fe) against the wire (``work``/wire), and the
+    switch depths of both; with ``default_fe`` (a folder of the default FE's forces, per
+    diameter) each row also carries that FE's base moment and tip load, or None."""
     rows, switch = [], {"fe": {}, "wire": {}}
     for case in cfg.cases:
         tag = paths.diameter_tag(case.diameter)
@@ -138,26 +201,79 @@ def main() -> None:
             M_fe, tip_fe = section_moments(work / "fe" / "forces" / tag / name, depth)
             M_w, tip_w = section_moments(work / "wire" / "forces" / tag / name, depth)
             d_tip = abs(tip_w - tip_fe)
-            rows.append(
-                (
-                    case.diameter * 1e3,
-                    depth * 1e3,
-                    M_fe[0] * 1e6,
-                    M_w[0] * 1e6,
-                    100 * abs(M_w[0] - M_fe[0]) / abs(M_fe[0]),
-                    100 * np.max(np.abs(M_w - M_fe)) / np.max(np.abs(M_fe)),
-                    tip_fe * 1e3,
-                    tip_w * 1e3,
-                    d_tip * 1e3,
-                    int(d_tip <= 2e-3 or d_tip <= 0.05 * abs(tip_fe)),
-                )
-            )
-    cols = (
-        "diameter_mm", "depth_mm", "M0_fe_uNm", "M0_wire_uNm", "base_moment_diff_pct",
-        "section_moment_diff_pct", "tip_fe_mN", "tip_wire_mN", "tip_diff_mN", "tip_within_target",
-    )
-    write_csv(args.out / "fe_vs_wire_depths.csv", cols, rows)
-    r = np.array(rows, float)
+            row = [
+                case.diameter * 1e3,
+                depth * 1e3,
+                M_fe[0] * 1e6,
+                M_w[0] * 1e6,
+                100 * abs(M_w[0] - M_fe[0]) / abs(M_fe[0]),
+                100 * np.max(np.abs(M_w - M_fe)) / np.max(np.abs(M_fe)),
+                tip_fe * 1e3,
+                tip_w * 1e3,
+                d_tip * 1e3,
+                int(d_tip <= 2e-3 or d_tip <= 0.05 * abs(tip_fe)),
+            ]
+            if default_fe is not None:
+                f = default_fe / tag / name
+                M_d, tip_d = section_moments(f, depth) if f.exists() else ([None], None)
+                row += [None if tip_d is None else M_d[0] * 1e6,
+                        None if tip_d is None else tip_d * 1e3]
+            rows.append(row)
+    return rows, switch
+
+
+COLUMNS = (
+    "diameter_mm", "depth_mm", "M0_fe_uNm", "M0_wire_uNm", "base_moment_diff_pct",
+    "section_moment_diff_pct", "tip_fe_mN", "tip_wire_mN", "tip_diff_mN", "tip_within_target",
+)
+#: The refined run's extra columns: the default FE at the same depth.
+DEFAULT_FE_COLUMNS = ("M0_fe_default_uNm", "tip_fe_default_mN")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", type=Path, default=paths.DEFAULT_CONFIG)
+    ap.add_argument("--out", type=Path, default=paths.RESULTS / "bench")
+    ap.add_argument("--plot-only", action="store_true", help="redraw from the tables in OUT")
+    ap.add_argument("--refined", action="store_true",
+                    help="against the refined FE (REFINED, one mesh per depth, on Dask)")
+    ap.add_argument("--workers", type=int, default=2, help="--refined: Dask worker processes")
+    ap.add_argument("--cells-across", type=float, default=REFINED["needle_cells_across"],
+                    help="--refined: elements across the needle")
+    ap.add_argument("--tip-cells-across", type=float, default=REFINED["tip_cells_across"],
+                    help="--refined: elements across within 2 mm of the tip (0 = off)")
+    args = ap.parse_args()
+    if args.workers < 1:
+        raise SystemExit(f"--workers = {args.workers}: must be >= 1")
+    cfg = load_config(args.config)
+    try:
+        fem_ref = refined_settings(cfg.fem, needle_cells_across=args.cells_across,
+                                   tip_cells_across=args.tip_cells_across)
+    except ValueError as exc:
+        raise SystemExit(f"--cells-across / --tip-cells-across: {exc}") from None
+    name = "fe_vs_wire_refined" if args.refined else "fe_vs_wire"
+    work = args.out / name
+    if args.plot_only:
+        plot(cfg, work, args.out / f"{name}_q.png")
+        return
+    seconds = {"fe": 0.0, "wire": 0.0}
+    if args.refined:
+        seconds["fe"] = run_refined(cfg, work / "fe", args.workers, fem_ref)
+        for case in cfg.cases:
+            tag = paths.diameter_tag(case.diameter)
+            fe_dir = work / "fe"
+            stages.run_loads(cfg, fe_dir / "forces" / tag, fe_dir / "loads" / f"{tag}.csv")
+    for case in cfg.cases:
+        for solver in ("wire",) if args.refined else ("fe", "wire"):
+            s = run(cfg, case, solver, work / solver)
+            seconds[solver] += s
+            print(f"{paths.diameter_tag(case.diameter)} {solver}: {s:.1f} s", file=sys.stderr)
+    n_depths = len(cfg.cases) * len(cfg.sweep.depths)
+    default_fe = args.out / "fe_vs_wire" / "fe" / "forces" if args.refined else None
+    rows, switch = compare(cfg, work, default_fe)
+    write_csv(args.out / f"{name}_depths.csv",
+              COLUMNS + (DEFAULT_FE_COLUMNS if args.refined else ()), rows)
+    r = np.array([row[:len(COLUMNS)] for row in rows], float)
     fe_pd, w_pd = seconds["fe"] / n_depths, seconds["wire"] / n_depths
     doc = {
         "fe_seconds_per_depth": round(fe_pd, 3),
@@ -168,13 +284,17 @@ def main() -> None:
         "max_tip_load_diff_mN": round(float(np.max(r[:, 8])), 2),
         "switch_depths_fe_mm": switch["fe"],
         "switch_depths_wire_mm": switch["wire"],
+        "base_moment_within_3pct": int(np.sum(r[:, 4] <= 3.0)),
+        "section_moment_within_5pct": int(np.sum(r[:, 5] <= 5.0)),
+        "tip_load_within_target": int(np.sum(r[:, 9])),
+        "depths": len(rows),
     }
-    write_json(args.out / "fe_vs_wire.json", doc)
-    plot(cfg, work, args.out / "fe_vs_wire_q.png")
+    if args.refined:
+        doc["fe_reference"] = {k: getattr(fem_ref, k) for k in sorted(REFINED)}
+    write_json(args.out / f"{name}.json", doc)
+    plot(cfg, work, args.out / f"{name}_q.png")
     for k, v in doc.items():
         print(f"{k}: {v}")
-    n_tip = int(np.sum(r[:, 9]))
-    print(f"tip load within 2 mN or 5 %: {n_tip} of {len(rows)} depths")
 
 
 if __name__ == "__main__":

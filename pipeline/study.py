@@ -24,6 +24,7 @@ the study file is read by :mod:`pipeline.study_file`, analysed by
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -51,7 +52,8 @@ from pipeline.study_analysis import (
 from pipeline.study_file import Study, load_study
 from pipeline.study_models import model_code_hash
 
-__all__ = ["RunInfo", "cache_key", "evaluate_all", "load_study", "main", "run", "sample"]
+__all__ = ["RunInfo", "cache_key", "dask_client", "evaluate_all", "load_study", "main", "run",
+           "sample"]
 
 
 # ---------------------------------------------------------------- sampling ---
@@ -195,46 +197,60 @@ def _mean_finite(values: list[float]) -> float:
     return float(np.mean(finite)) if finite else math.nan
 
 
-#: glibc settings of the local workers (see :func:`_dask_map`): trim the heap only above
+#: glibc settings of the local workers (see :func:`dask_client`): trim the heap only above
 #: 256 MiB, and serve allocations below 32 MiB (glibc's largest mmap threshold) from it.
 WORKER_MALLOC = {"MALLOC_TRIM_THRESHOLD_": 268435456, "MALLOC_MMAP_THRESHOLD_": 33554432}
+
+
+@contextlib.contextmanager
+def dask_client(workers: int, scheduler: str | None = None):
+    """A Dask ``distributed`` Client: on a running ``scheduler`` (an address), or on a
+    LocalCluster of ``workers`` single-threaded processes, closed on exit."""
+    import logging
+
+    import dask
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        client = Client(scheduler)
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")  # inherited by the worker processes
+    # Dask starts its workers with MALLOC_TRIM_THRESHOLD_ = 64 KiB, which also turns
+    # off glibc's adaptive mmap threshold: every temporary array above 128 KiB (the
+    # wire solver's N x N matrices) is then mapped afresh and page-faulted, and a
+    # coupled sample cost 1.6x its in-process CPU time. Heap reuse restores it.
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": {
+            **dask.config.get("distributed.nanny.pre-spawn-environ", {}),
+            **WORKER_MALLOC}}):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=":0", silence_logs=logging.ERROR)
+    try:
+        client = Client(cluster)
+        try:
+            yield client
+        finally:
+            client.close()
+    finally:
+        cluster.close()
 
 
 def _dask_map(study: Study, context: dict, rows: list[dict], todo: list[int], workers: int,
               scheduler: str | None):
     """Yield (row index, outputs, seconds) as the evaluations finish on a Dask cluster."""
-    import logging
+    from distributed import as_completed
 
-    import dask
-    from distributed import Client, LocalCluster, as_completed
-
-    cluster = None
-    if scheduler is None:
-        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-            os.environ.setdefault(var, "1")  # inherited by the worker processes
-        # Dask starts its workers with MALLOC_TRIM_THRESHOLD_ = 64 KiB, which also turns
-        # off glibc's adaptive mmap threshold: every temporary array above 128 KiB (the
-        # wire solver's N x N matrices) is then mapped afresh and page-faulted, and a
-        # coupled sample cost 1.6x its in-process CPU time. Heap reuse restores it.
-        with dask.config.set({"distributed.nanny.pre-spawn-environ": {
-                **dask.config.get("distributed.nanny.pre-spawn-environ", {}),
-                **WORKER_MALLOC}}):
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0", silence_logs=logging.ERROR)
-        client = Client(cluster)
-    else:
-        client = Client(scheduler)
-    try:
+    with dask_client(workers, scheduler) as client:
         ctx = client.scatter(context, broadcast=True)
         # earlier samples first, so that a study stopped early holds a complete prefix
         futures = {client.submit(_timed_evaluate, study.model.name, ctx, rows[i], pure=False,
                                  priority=len(rows) - i): i for i in todo}
         for fut, (out, sec) in as_completed(futures, with_results=True):
             yield futures[fut], out, sec
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
 
 
 def write_samples(study: Study, X: np.ndarray, results: list[dict[str, float]],

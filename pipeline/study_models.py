@@ -24,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
+import modulefinder
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -52,6 +53,8 @@ class Model:
     evaluate: Callable[[dict, dict], dict[str, float]]
     targets: Callable[[dict], list[tuple[float, str, float | None]]]
     #: source files whose text goes into the cache key (paths from the repository root)
+    #: files it reads besides the project's Python modules (scripts loaded by path; those
+    #: modules are found by :func:`model_code_hash` itself), relative to the project root
     code: tuple[str, ...]
     #: a short description for docs/studies.md and error messages
     about: str = ""
@@ -118,7 +121,7 @@ TOY = Model(
     setup=_toy_setup,
     evaluate=_toy_evaluate,
     targets=_toy_targets,
-    code=("pipeline/study_models.py",),
+    code=(),
     about="y = sum c_k x_k + b x_1 x_n (closed form; for the runner's tests)",
 )
 
@@ -226,8 +229,7 @@ NEEDLE = Model(
     setup=_needle_setup,
     evaluate=_needle_evaluate,
     targets=_needle_targets,
-    code=("pipeline/study_models.py", "needle/__init__.py", "needle/calibrate.py",
-          "needle/insertion.py", "needle/loads.py", "needle/params.py", "needle/ritz.py"),
+    code=(),
     about="the insertion model with fixed FE fits; P recalibrated per sample on passive data",
 )
 
@@ -241,9 +243,6 @@ NEEDLE = Model(
 # at the point moved back.
 
 #: every module of fem/ (the wire solver reaches most of them through fem/__init__.py)
-_FEM_CODE = tuple(sorted(f"fem/{p.name}"
-                         for p in (Path(__file__).resolve().parents[1] / "fem").glob("*.py")))
-
 _WIRE_INPUTS = {
     **_NEEDLE_INPUTS,
     "magnet_x_mm": (-_INF, _INF),
@@ -348,9 +347,7 @@ WIRE = Model(
     setup=_wire_setup,
     evaluate=_wire_evaluate,
     targets=_needle_targets,
-    code=(*NEEDLE.code, "scripts/fem_make_bh_curve.py", "pipeline/plane_field.py",
-          "pipeline/actuation.py", "pipeline/fem_stage.py", "pipeline/reduce.py",
-          "pipeline/fits.py", *_FEM_CODE),
+    code=("scripts/fem_make_bh_curve.py",),
     about="wire-solver loads on the measured arc -> reduction -> fits -> needle model",
 )
 
@@ -418,7 +415,7 @@ COUPLED = Model(
     setup=_coupled_setup,
     evaluate=_coupled_evaluate,
     targets=_needle_targets,
-    code=(*WIRE.code, "pipeline/coupling.py", "pipeline/config.py"),
+    code=WIRE.code,
     about="the self-consistent loop (wire solver, the model's own needle) per sample",
 )
 
@@ -430,10 +427,23 @@ def _rooted(path: str, root: Path) -> Path:
     return p if p.is_absolute() else root / p
 
 
+def project_sources(root: Path) -> tuple[str, ...]:
+    """The project's Python files this module imports, directly or through others, at
+    module level or inside a function (the standard library's ``modulefinder``, searching
+    ``root`` alone), relative to ``root``, sorted."""
+    finder = modulefinder.ModuleFinder(path=[str(root)])
+    finder.run_script(str(root / "pipeline" / "study_models.py"))
+    files = {Path(m.__file__).resolve() for m in finder.modules.values() if m.__file__}
+    top = root.resolve()
+    return tuple(sorted(str(f.relative_to(top)) for f in files if f.is_relative_to(top)))
+
+
 def model_code_hash(model: Model, root: Path) -> str:
-    """SHA-256 over the model's source files: a code change invalidates its cached results."""
+    """SHA-256 over the code a model runs: every project module this one imports (one set
+    for all models: :func:`project_sources`) and the model's own extra files
+    (``model.code``). A change to any of them invalidates the model's cached results."""
     h = hashlib.sha256()
-    for rel in model.code:
+    for rel in (*project_sources(root), *model.code):
         h.update(rel.encode())
         h.update((root / rel).read_bytes())
     return h.hexdigest()

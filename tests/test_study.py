@@ -136,6 +136,33 @@ def test_killed_study_resumes_without_recomputing(tmp_path):
     assert (fresh / "morris.csv").read_bytes() == (out / "morris.csv").read_bytes()
 
 
+def test_cache_key_follows_every_module_an_evaluation_imports(tmp_path):
+    """The models' code hash covers modules imported only inside a model's functions and
+    those reached through others, and nothing the models never import."""
+    import shutil
+
+    from pipeline.study_models import MODELS, model_code_hash, project_sources
+
+    found = set(project_sources(paths.ROOT))
+    # in a function (coupled), in a function (wire), through needle/__init__, through io
+    assert {"pipeline/coupling.py", "fem/wire.py", "needle/ritz.py", "pipeline/io.py"} <= found
+    assert "pipeline/design_cli.py" not in found and "pipeline/study.py" not in found
+    for pkg in ("fem", "needle", "pipeline", "tissue", "scripts"):
+        shutil.copytree(paths.ROOT / pkg, tmp_path / pkg,
+                        ignore=shutil.ignore_patterns("__pycache__", "data"))
+    before = model_code_hash(MODELS["coupled"], tmp_path)
+    assert before == model_code_hash(MODELS["coupled"], paths.ROOT)
+    with open(tmp_path / "pipeline" / "design_cli.py", "a") as f:
+        f.write("\n# not imported by any model\n")
+    assert model_code_hash(MODELS["coupled"], tmp_path) == before
+    for rel in ("pipeline/coupling.py", "scripts/fem_make_bh_curve.py"):
+        with open(tmp_path / rel, "a") as f:
+            f.write("\n# edited\n")
+        after = model_code_hash(MODELS["coupled"], tmp_path)
+        assert after != before, rel
+        before = after
+
+
 BAD = [
     ('name = "x1"', 'name = "x9"', "unknown input"),
     ("range = [0.0, 1.0]", "range = [1.0, 1.0]", "empty or inverted"),
