@@ -6,6 +6,7 @@
 #   CONFIG=configs/x.toml make  another study into results/<name>/
 #   make fe-check               (self-consistent configs) the coupled shapes through the FE
 #   make bench                  FE, needle-model and FE-vs-wire benchmarks
+#   make bench-wire-refined     the wire against a refined FE at every depth (~1.5 h)
 #   make tissue                 tissue characterisation on the synthetic records
 #   make sensitivity | bands    the Morris study and the active prediction bands (long runs)
 #   make design                 example: the actuator force for a 50 mm tip deflection
@@ -37,11 +38,11 @@ export MKL_NUM_THREADS := 1
 export MPLBACKEND := Agg
 export PYTHONHASHSEED := 0
 
-.PHONY: reproduce all test smoke lint bench bench-fem bench-needle bench-wire tissue clean distclean venv help \
+.PHONY: reproduce all test smoke lint bench bench-fem bench-needle bench-wire bench-wire-refined tissue clean distclean venv help \
         sensitivity bands design fe-check
 
 help:
-	@sed -n '2,13p' Makefile
+	@sed -n '2,14p' Makefile
 
 venv: $(INSTALLED)
 
@@ -72,6 +73,11 @@ bench-needle: $(INSTALLED)
 # Both solvers side by side on the default case: results/bench/fe_vs_wire.json.
 bench-wire: $(INSTALLED)
 	$(PY) bench/bench_wire.py
+
+# The wire against the FE at 6 elements across and 12 at the tip, one mesh per depth, on
+# Dask (resumes where it stopped): results/bench/fe_vs_wire_refined.json. Not in `bench`.
+bench-wire-refined: $(INSTALLED)
+	$(PY) bench/bench_wire.py --refined
 
 TISSUE_OUT := results/tissue
 TISSUE_CODE := $(wildcard tissue/*.py) pipeline/__init__.py pipeline/__main__.py pipeline/tissue_cli.py \
@@ -104,7 +110,7 @@ distclean: clean
 
 # ------------------------------------------------------------ the study ---
 # Goals that need the study graph read the config (through targets.mk).
-STUDY_GOALS := $(filter-out test lint smoke bench bench-fem bench-needle bench-wire tissue sensitivity bands design clean distclean venv help,$(or $(MAKECMDGOALS),reproduce))
+STUDY_GOALS := $(filter-out test lint smoke bench bench-fem bench-needle bench-wire bench-wire-refined tissue sensitivity bands design clean distclean venv help,$(or $(MAKECMDGOALS),reproduce))
 
 ifneq ($(STUDY_GOALS),)
 # A bad CONFIG path is one line, before anything runs (make cannot use paths with spaces).

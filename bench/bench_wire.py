@@ -289,6 +289,28 @@ def main() -> None:
         "tip_load_within_target": int(np.sum(r[:, 9])),
         "depths": len(rows),
     }
+    per = {}
+    for case in cfg.cases:
+        rd = r[np.isclose(r[:, 0], case.diameter * 1e3)]
+        k = int(np.argmax(rd[:, 4]))
+        per[paths.diameter_key(case.diameter)] = {
+            "max_base_moment_diff_pct": round(float(rd[k, 4]), 2),
+            "max_base_moment_diff_depth_mm": float(rd[k, 1]),
+            "max_section_moment_diff_pct": round(float(np.max(rd[:, 5])), 2),
+            "max_tip_load_diff_mN": round(float(np.max(rd[:, 8])), 2),
+            "max_tip_load_diff_depth_mm": float(rd[int(np.argmax(rd[:, 8])), 1]),
+            "base_moment_within_3pct": int(np.sum(rd[:, 4] <= 3.0)),
+            "tip_load_within_target": int(np.sum(rd[:, 9])),
+            "depths": len(rd),
+        }
+    doc["per_diameter"] = per
+    if args.refined and all(row[-1] is not None for row in rows):
+        d = np.array([row[-2:] for row in rows], float)  # the default FE at each depth
+        doc["default_fe_vs_refined"] = {
+            "max_base_moment_diff_pct": round(float(np.max(100 * np.abs(d[:, 0] - r[:, 2])
+                                                           / np.abs(r[:, 2]))), 2),
+            "max_tip_load_diff_mN": round(float(np.max(np.abs(d[:, 1] - r[:, 6]))), 2),
+        }
     if args.refined:
         doc["fe_reference"] = {k: getattr(fem_ref, k) for k in sorted(REFINED)}
     write_json(args.out / f"{name}.json", doc)
