@@ -6,7 +6,7 @@
 #   CONFIG=configs/x.toml make  another study into results/<name>/
 #   make fe-check               (self-consistent configs) the coupled shapes through the FE
 #   make bench                  FE, needle-model and FE-vs-wire benchmarks
-#   make bench-wire-refined     the wire against a refined FE at every depth (~1.5 h)
+#   make bench-wire-refined     the wire against a refined FE at every depth (~1 h 45 min)
 #   make tissue                 tissue characterisation on the synthetic records
 #   make sensitivity | bands    the Morris study and the active prediction bands (long runs)
 #   make design                 example: the actuator force for a 50 mm tip deflection

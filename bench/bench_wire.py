@@ -22,7 +22,7 @@ the depths run on a Dask LocalCluster (``--workers``, default 2), deepest first,
 depth already solved with the same settings (``fe/settings.json`` in the work folder) is
 read back, so an interrupted run resumes. Each row also carries the default FE of
 ``results/bench/fe_vs_wire/`` (run first, by ``make bench-wire``) where it exists, to
-show how far the FE itself moved. About 1.5 h on 2 cores; not part of ``make bench``.
+show how far the FE itself moved. About 1 h 45 min on 2 cores; not part of ``make bench``.
 
 Usage: PYTHONPATH=. python bench/bench_wire.py [--config configs/paper.toml] [--out DIR]
        [--refined [--workers N]]
