@@ -44,6 +44,7 @@ from pipeline import fem_stage, paths, stages
 from pipeline.config import load_config
 from pipeline.io import read_columns, write_csv, write_json
 from pipeline.plotting import DOUBLE, save, subplots
+from pipeline.provenance import config_hash
 from pipeline.study import dask_client
 
 #: Section-moment stations per depth (the base and 9 more, equally spaced).
@@ -112,8 +113,9 @@ def run_refined(cfg, work: Path, workers: int, fem) -> float:
     Dask; the total of the per-depth wall seconds (resumed depths count with the seconds
     they took)."""
     stamp = work / "settings.json"
-    settings = {"config": cfg.name, **{k: getattr(fem, k) for k in sorted(REFINED)},
-                "needle_cells_across_default": cfg.fem.needle_cells_across}
+    # the whole config (magnets, needle, sweep, ...) and the refined mesh settings
+    settings = {"config": cfg.name, "config_sha256": config_hash(cfg),
+                **{k: getattr(fem, k) for k in sorted(REFINED)}}
     if stamp.exists() and json.loads(stamp.read_text()) != settings:
         raise SystemExit(f"{work}: solved with other settings ({stamp}); remove it to rerun")
     write_json(stamp, settings)
