@@ -217,9 +217,11 @@ def compare(cfg, work: Path, default_fe: Path | None = None):
             ]
             if default_fe is not None:
                 f = default_fe / tag / name
-                M_d, tip_d = section_moments(f, depth) if f.exists() else ([None], None)
-                row += [None if tip_d is None else M_d[0] * 1e6,
-                        None if tip_d is None else tip_d * 1e3]
+                if f.exists():
+                    M_d, tip_d = section_moments(f, depth)
+                    row += [M_d[0] * 1e6, tip_d * 1e3]
+                else:
+                    row += [None, None]
             rows.append(row)
     return rows, switch
 

@@ -52,7 +52,6 @@ class Model:
     setup: Callable[[dict, Path, dict], dict]
     evaluate: Callable[[dict, dict], dict[str, float]]
     targets: Callable[[dict], list[tuple[float, str, float | None]]]
-    #: source files whose text goes into the cache key (paths from the repository root)
     #: files it reads besides the project's Python modules (scripts loaded by path; those
     #: modules are found by :func:`model_code_hash` itself), relative to the project root
     code: tuple[str, ...]
@@ -242,7 +241,6 @@ NEEDLE = Model(
 # sample's datums: the field of a moved magnet at a point is the field of the unmoved one
 # at the point moved back.
 
-#: every module of fem/ (the wire solver reaches most of them through fem/__init__.py)
 _WIRE_INPUTS = {
     **_NEEDLE_INPUTS,
     "magnet_x_mm": (-_INF, _INF),

@@ -266,6 +266,19 @@ def _tip_terms(depth, u, w, M, H, Hext, t, n, end_bin):
     return float(mt), float(mn), float(n_perp)
 
 
+def _tip_record(res, mt, mn, n_perp, iterations):
+    """The columns both solvers report (TIP_COLUMNS' units) from a DepthResult and the
+    tip terms of :func:`_tip_terms` (N/m)."""
+    return {
+        "tip_load_mN": res.tip_point * 1e3,
+        "Mt_term_mN": mt * 1e3,
+        "Mn_term_mN": mn * 1e3,
+        "base_moment_uNm": res.info["base_moment_Nm"] * 1e6,
+        "N_perp": n_perp,
+        "newton_iterations": iterations,
+    }
+
+
 def _tip_fe(cfg, magnets, needle, fem, tmp):
     mesh = Path(tmp) / f"tip{time.perf_counter_ns()}.msh"
     info = mesh_geometry(magnets, needle, fem, mesh)
@@ -295,12 +308,7 @@ def _tip_fe(cfg, magnets, needle, fem, tmp):
     return {
         "nodes": info["nodes"],
         "tets": info["tets"],
-        "tip_load_mN": res.tip_point * 1e3,
-        "Mt_term_mN": mt * 1e3,
-        "Mn_term_mN": mn * 1e3,
-        "base_moment_uNm": res.info["base_moment_Nm"] * 1e6,
-        "N_perp": n_perp,
-        "newton_iterations": sol.iterations,
+        **_tip_record(res, mt, mn, n_perp, sol.iterations),
         "mesh_seconds": info["seconds"],
         "solve_seconds": solve_s,
     }
@@ -329,15 +337,7 @@ def _tip_wire(magnets, needle, fem):
     mt, mn, n_perp = _tip_terms(
         needle.length, needle.length - mid, w, sol.M, h, Hext, t, n, fem.bin_width
     )
-    return {
-        "tip_load_mN": res.tip_point * 1e3,
-        "Mt_term_mN": mt * 1e3,
-        "Mn_term_mN": mn * 1e3,
-        "base_moment_uNm": res.info["base_moment_Nm"] * 1e6,
-        "N_perp": n_perp,
-        "newton_iterations": sol.iterations,
-        "solve_seconds": seconds,
-    }
+    return {**_tip_record(res, mt, mn, n_perp, sol.iterations), "solve_seconds": seconds}
 
 
 def study_tip(cfg, tmp, diameter, depth, csv_path=None):
