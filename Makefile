@@ -53,8 +53,10 @@ $(INSTALLED): pyproject.toml constraints.txt
 	$(VENV)/bin/pip install -q -c constraints.txt -e '.[dev]'
 	touch $@
 
+# pytest-xdist: one worker per core (TEST_JOBS=1 for a serial run, e.g. to read one log).
+TEST_JOBS ?= auto
 test: $(INSTALLED)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_JOBS)
 
 lint: $(INSTALLED)
 	$(VENV)/bin/ruff check .
@@ -199,13 +201,18 @@ DRY_RUN := $(if $(or $(filter -%,$(MAKE_SHORT_FLAGS)),$(findstring =,$(MAKE_SHOR
 # build/<name>.lock (flock, util-linux); a second run of the same config refuses at once
 # instead of both failing and deleting each other's half-made files. A dry run takes none.
 LOCK := build/$(or $(NAME),$(STEM)).lock
+# The steps of one run in parallel, one per core (the diameters' meshes and sweeps, the
+# in-air check beside them), their output interleaved by whole lines; JOBS=1 for one at
+# a time. An explicit make -jN is passed on as it is.
+JOBS ?= $(shell nproc 2>/dev/null || echo 1)
 # make -q (question mode, which writes nothing either) takes no lock.
 QUESTION := $(if $(or $(filter -%,$(MAKE_SHORT_FLAGS)),$(findstring =,$(MAKE_SHORT_FLAGS))),,$(findstring q,$(MAKE_SHORT_FLAGS)))
 ifeq ($(DRY_RUN)$(QUESTION)$(ACTIVENEEDLE_LOCK_HELD),)
 .PHONY: $(STUDY_GOALS)
 $(firstword $(STUDY_GOALS)):
 	@mkdir -p build
-	@flock -n -E 75 $(LOCK) $(MAKE) --no-print-directory ACTIVENEEDLE_LOCK_HELD=1 \
+	@flock -n -E 75 $(LOCK) $(MAKE) $(if $(filter -j%,$(MAKEFLAGS)),,-j$(JOBS) -Oline) \
+	  --no-print-directory ACTIVENEEDLE_LOCK_HELD=1 \
 	  CONFIG=$(CONFIG) $(STUDY_GOALS) || { rc=$$?; if [ $$rc = 75 ]; then \
 	  echo "error: $(LOCK): another make is building $(or $(NAME),$(STEM)) now; rerun when it has finished" >&2; \
 	  fi; exit $$rc; }

@@ -177,7 +177,34 @@ def mesh_in_time(magnets, needle, fem: FemSettings, path: Path, seconds: float) 
     return value
 
 
+class _Lines:
+    """The progress bar's calls, one line per depth: what a log or ``make -j -Oline``
+    (which interleaves the parallel sweeps line by line) can show, where a bar redrawn
+    with carriage returns would garble."""
+
+    def __init__(self, total: int, desc: str):
+        self.total, self.desc, self.n, self.t0, self.postfix = total, desc, 0, time.perf_counter(), ""
+
+    def set_postfix_str(self, s: str, refresh: bool = True) -> None:
+        if s.startswith("setup"):
+            print(f"{self.desc}: {s}", file=sys.stderr, flush=True)
+
+    def set_postfix(self, **kw) -> None:
+        self.postfix = ", ".join(f"{k}={v}" for k, v in kw.items())
+
+    def update(self, n: int = 1) -> None:
+        self.n += n
+        rate = (time.perf_counter() - self.t0) / self.n
+        print(f"{self.desc}: {self.n}/{self.total} depths, {rate:.2f} s/depth, {self.postfix}",
+              file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        pass
+
+
 def _progress(total: int, desc: str):
+    if not sys.stderr.isatty():
+        return _Lines(total, desc)
     from tqdm import tqdm
 
     return tqdm(total=total, desc=desc, file=sys.stderr, unit="depth", dynamic_ncols=True)
