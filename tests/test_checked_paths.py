@@ -17,13 +17,9 @@ from pipeline.config import paths
 from pipeline.config.schema import ConfigError, LoadFitOptions, load_config
 from pipeline.config.tomlclass import from_table, load_toml
 from pipeline.loads.actuation import fit_samples
-from pipeline.loads.fits import (
-    LOADS_COLUMNS,
-    check_provenance,
-    fit_entry,
-    fits_document,
-    fits_provenance,
-)
+from pipeline.loads.fits import fit_entry, fits_document
+from pipeline.loads.provenance import check_provenance, fits_provenance
+from pipeline.loads.tables import LOADS_COLUMNS
 from pipeline.stages.fem import QUALITY_BOUNDS, QUALITY_FORCE_FLOOR, quality_warnings
 
 CFG = load_config(paths.DEFAULT_CONFIG)

@@ -20,6 +20,7 @@ from pipeline.config.conventions import significant
 from pipeline.config.schema import ConfigError, build_config, load_config, load_toml
 from pipeline.coupling import loop as coupling
 from pipeline.coupling import outputs as coupling_outputs
+from pipeline.coupling import solvers
 from pipeline.loads import actuation
 
 DEPTHS = (0.03, 0.06, 0.09, 0.12, 0.15)
@@ -87,7 +88,7 @@ def test_shape_independent_loads_one_iteration(mode):
     cfg = _cfg()
     case = cfg.cases[0]
     res = coupling.run_coupled(cfg, Fixed(), loads_mode=mode)[0]
-    arc = actuation.loads_actuation(cfg, case, coupling.arc_loads(cfg, case, Fixed()), mode)
+    arc = actuation.loads_actuation(cfg, case, solvers.arc_loads(cfg, case, Fixed()), mode)
     ref = needle.simulate(case.diameter, case.insertion_force, cfg.tissue, cfg.model,
                           actuation=arc)
     assert res.status == "converged" and res.iterations == 2
@@ -237,14 +238,14 @@ def test_fe_check_feeds_both_solvers_loads_to_the_model(tmp_path, monkeypatch):
     """couple-fe-check: the coupled loop's last shapes through a second solver, each fed to
     the model. With the second solver replaced by the first, the difference is exactly zero
     and the base moments agree (the plumbing, without minutes of 3-D FE)."""
-    from pipeline.coupling import fe_check, loop
+    from pipeline.coupling import fe_check, solvers
 
     cfg = load_config(paths.ROOT / "configs" / "paper_coupled.toml")
     cfg = dataclasses.replace(cfg, cases=cfg.cases[:1],
                               sweep=dataclasses.replace(cfg.sweep, depths=(0.05, 0.1, 0.15)),
                               model=dataclasses.replace(cfg.model, increment=5e-3,
                                                         n_elements=8))
-    monkeypatch.setattr(fe_check, "fe_solver", lambda magnets, fem: loop.default_solver(cfg))
+    monkeypatch.setattr(fe_check, "fe_solver", lambda magnets, fem: solvers.default_solver(cfg))
     doc = fe_check.fe_check(cfg, tmp_path / "fe_check.json")
     entry = doc["diameters"]["0.38"]
     assert json.loads((tmp_path / "fe_check.json").read_text()) == significant(doc)

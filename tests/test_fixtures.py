@@ -10,7 +10,7 @@ import json
 
 from pipeline.config import paths
 from pipeline.config.schema import load_config
-from pipeline.loads.fits import check_provenance
+from pipeline.loads.provenance import check_provenance
 from pipeline.stages.loads import run_fits
 
 DATA = paths.ROOT / "tests" / "data" / "paper"

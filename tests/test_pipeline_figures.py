@@ -7,12 +7,8 @@ import pytest
 from pipeline.config import paths
 from pipeline.config.io import write_csv, write_json
 from pipeline.config.schema import LoadFitOptions, load_config
-from pipeline.loads.fits import (
-    LOADS_COLUMNS,
-    fit_diameter,
-    fits_document,
-    read_loads_table,
-)
+from pipeline.loads.fits import fit_diameter, fits_document
+from pipeline.loads.tables import LOADS_COLUMNS, read_loads_table
 from pipeline.plot import style as plotting
 from pipeline.stages import figures
 

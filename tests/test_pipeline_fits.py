@@ -10,17 +10,9 @@ from numpy.polynomial import Polynomial
 
 from pipeline.config.io import write_csv, write_json
 from pipeline.config.schema import LoadFitOptions
-from pipeline.loads.fits import (
-    LOADS_COLUMNS,
-    evaluate,
-    fit_diameter,
-    fit_polynomial,
-    fits_document,
-    loads_rows,
-    read_fits,
-    read_loads_table,
-)
+from pipeline.loads.fits import evaluate, fit_diameter, fit_polynomial, fits_document, read_fits
 from pipeline.loads.reduce import StageLoads
+from pipeline.loads.tables import LOADS_COLUMNS, loads_rows, read_loads_table
 
 
 def test_fit_recovers_cubic():

@@ -320,8 +320,8 @@ def test_in_memory_fits_match_the_pipeline_files(tmp_path):
     from pipeline.config.io import write_csv
     from pipeline.config.schema import load_config
     from pipeline.loads.actuation import fit_samples
-    from pipeline.loads.fits import LOADS_COLUMNS, loads_rows
     from pipeline.loads.reduce import reduce_sweep
+    from pipeline.loads.tables import LOADS_COLUMNS, loads_rows
     from pipeline.stages.loads import run_fits
 
     cfg = load_config(paths.DEFAULT_CONFIG)

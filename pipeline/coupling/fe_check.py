@@ -16,8 +16,9 @@ import needle
 from fem.results import DepthResult
 from pipeline.config import paths
 from pipeline.config.conventions import significant
-from pipeline.coupling.loop import fe_solver, run_coupled, solve_all
+from pipeline.coupling.loop import run_coupled
 from pipeline.coupling.outputs import bevel_mm
+from pipeline.coupling.solvers import fe_solver, solve_all
 from pipeline.loads.actuation import loads_actuation
 from pipeline.model.foundation import case_tissue
 

@@ -16,13 +16,8 @@ from pathlib import Path
 import needle
 from pipeline.config import conventions, paths
 from pipeline.config.conventions import error_pct, significant
-from pipeline.coupling.loop import (
-    CoupledResult,
-    Solver,
-    arc_loads,
-    default_solver,
-    run_coupled,
-)
+from pipeline.coupling.loop import CoupledResult, run_coupled
+from pipeline.coupling.solvers import Solver, arc_loads, default_solver
 from pipeline.loads.actuation import loads_actuation
 from pipeline.model.foundation import case_tissue
 from pipeline.model.table1 import TABLE1_COLUMNS, table1_row

@@ -287,7 +287,8 @@ def design_magnet(cfg, diameter: float, target: float, vary: str,
     runs: dict[float, Any] = {}
 
     def tip(value: float) -> float:
-        from pipeline.coupling.loop import default_solver, run_coupled
+        from pipeline.coupling.loop import run_coupled
+        from pipeline.coupling.solvers import default_solver
         from pipeline.loads.actuation import loads_actuation, reduce_results
 
         magnets = placed_magnets(cfg, vary, value)

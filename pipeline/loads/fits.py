@@ -12,7 +12,6 @@ the switch the load is held at its last fitted value rather than extrapolated. E
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 from collections.abc import Sequence
@@ -24,21 +23,19 @@ from numpy.polynomial import Polynomial
 
 import needle
 from pipeline.config import paths
-from pipeline.config.io import canonical_json, read_columns
 from pipeline.config.schema import LoadFitOptions
+from pipeline.loads.provenance import fits_provenance
 from pipeline.loads.reduce import StageLoads
+from pipeline.loads.tables import loads_columns
 
 __all__ = [
     "CONVENTION",
-    "LOADS_COLUMNS",
     "MAX_PLAUSIBLE_LOAD_MN",
     "check_plausible",
     "evaluate",
     "fit_diameter",
     "fit_polynomial",
     "read_fits",
-    "read_loads_table",
-    "loads_rows",
 ]
 
 CONVENTION = (
@@ -46,16 +43,6 @@ CONVENTION = (
     "F*_mN in mN, X1_mm in mm (from the needle base)"
 )
 SIGN = "positive toward the magnet (+y)"
-LOADS_COLUMNS = (
-    "depth_mm",
-    "stage",
-    "F_mN",
-    "F1_mN",
-    "F2_mN",
-    "X1_mm",
-    "M_base_mN_mm",
-    "pull_peaks",
-)
 #: A fitted force beyond this (mN) anywhere in its depth range is not a magnet's pull on a
 #: needle (the paper's are tens of mN): the fits file is damaged or the FE went wrong.
 MAX_PLAUSIBLE_LOAD_MN = 1e4
@@ -90,38 +77,6 @@ def fit_polynomial(
     return [float(c) for c in coef], rms, deg
 
 
-def _mN(v: float | None) -> float | None:
-    return None if v is None else v * 1e3
-
-
-def loads_rows(loads: Sequence[StageLoads]) -> list[list[Any]]:
-    """Rows of ``results/loads/d*.csv`` (units in :data:`LOADS_COLUMNS`)."""
-    return [
-        [
-            pl.depth * 1e3,
-            pl.stage,
-            _mN(pl.F),
-            _mN(pl.F1),
-            _mN(pl.F2),
-            _mN(pl.X1),
-            pl.moment * 1e6,
-            pl.pull_peaks,
-        ]
-        for pl in loads
-    ]
-
-
-def loads_columns(loads: Sequence[StageLoads]) -> dict[str, np.ndarray]:
-    """The columns of a loads table (as :func:`read_loads_table` returns them) from point
-    loads in memory: empty cells are NaN. For studies and the coupled loop, which fit
-    without writing ``results/loads/d*.csv``."""
-    rows = loads_rows(loads)
-    return {
-        name: np.array([np.nan if r[i] is None else r[i] for r in rows], float)
-        for i, name in enumerate(LOADS_COLUMNS)
-    }
-
-
 def fit_entry(cols: dict[str, np.ndarray], diameter: float, opts: LoadFitOptions,
               source: str | Path) -> dict:
     """The fits.json entry of one diameter (m) from its loads table, checked plausible
@@ -138,84 +93,6 @@ def fits_of_loads(loads: Sequence[StageLoads], diameter: float, cfg,
     """The fits document (as fits.json) of one diameter (m) from its point loads in memory."""
     entry = fit_entry(loads_columns(loads), diameter, cfg.loads, source)
     return fits_document([entry], fits_provenance(cfg, [cfg.case(diameter)]))
-
-
-def loads_fingerprint(cfg, case) -> str:
-    """SHA-256 of what one case's fits depend on: the magnets, the sweep, the FE settings,
-    the needle's geometry and the ``[loads]`` options (not the tissue or the model)."""
-    from pipeline.config.schema import resolved
-
-    r = resolved(cfg)
-    geom = next(c for c, cc in zip(r["cases"], cfg.cases, strict=True) if cc is case)
-    geom = {k: geom.get(k) for k in ("diameter_mm", "arc_tip_deflection_mm", "centre_line_csv")}
-    keep = {k: r.get(k) for k in ("magnets", "sweep", "fem", "loads")}
-    return hashlib.sha256(canonical_json({**keep, "case": geom}).encode()).hexdigest()
-
-
-def fits_provenance(cfg, cases=None) -> dict[str, Any]:
-    """Where fits come from, recorded in fits.json: the config's name, per diameter the hash
-    of the inputs its fits depend on (:func:`loads_fingerprint`), the load solver and the
-    needle's shape (``cases``: those fitted, default all)."""
-    shape = cfg.coupling.mode if cfg.coupling is not None else "measured_arc"
-    cases = cfg.cases if cases is None else cases
-    return {"config": cfg.name, "solver": cfg.fem.solver, "shape": shape,
-            "loads_inputs_sha256": {paths.diameter_key(c.diameter): loads_fingerprint(cfg, c)
-                                    for c in cases}}
-
-
-def check_provenance(doc: dict[str, Any], cfg, path: str | Path) -> None:
-    """One-line ValueError unless every case of ``cfg`` has fits in ``doc`` (a fits
-    document) made from that case's loads inputs."""
-    prov = doc.get("provenance")
-    if not isinstance(prov, dict) or not isinstance(prov.get("loads_inputs_sha256"), dict):
-        raise ValueError(f"{path}: records no provenance (fits of an older version): rerun "
-                         f"make for config {cfg.name!r}")
-    for case in cfg.cases:
-        key = paths.diameter_key(case.diameter)
-        if prov["loads_inputs_sha256"].get(key) != loads_fingerprint(cfg, case):
-            raise ValueError(
-                f"{path}: diameters.{key} made from config {prov.get('config')!r} with other "
-                f"magnets, sweep, FE, needle or [loads] settings than config {cfg.name!r}: run "
-                "make for this config, or name its own fits")
-
-
-def read_loads_table(path: str | Path, depths: Sequence[float]) -> dict[str, np.ndarray]:
-    """Columns of a loads table (``results/loads/d*.csv``), checked against the sweep.
-
-    ``depths`` (m) are the config's sweep depths: the table must hold exactly one row per
-    depth, in order (a truncated, cut or duplicated table is a one-line ValueError), with
-    a stage of 1 or 2 and that stage's loads in every row.
-    """
-    cols = read_columns(path, LOADS_COLUMNS, allow_nan=True)
-    for key in ("depth_mm", "stage", "M_base_mN_mm", "pull_peaks"):
-        bad = np.flatnonzero(~np.isfinite(cols[key]))
-        if bad.size:
-            raise ValueError(f"{key}: empty or non-finite cell at row {bad[0]} of {path}")
-    want = np.asarray(depths, float) * 1e3
-    got = cols["depth_mm"]
-    if got.shape != want.shape or not np.allclose(got, want, rtol=0, atol=paths.TAG_RESOLUTION_MM):
-        raise ValueError(
-            f"depth_mm: {path} has depths {_span(got)}, the sweep has {_span(want)} "
-            "(a truncated or damaged table: delete it and rerun make)"
-        )
-    stage = cols["stage"]
-    if not np.all(np.isin(stage, (1, 2))):
-        row = int(np.flatnonzero(~np.isin(stage, (1, 2)))[0])
-        raise ValueError(f"stage: {stage[row]:g} at row {row} of {path}: must be 1 or 2")
-    for st, keys in ((1, ("F_mN",)), (2, ("F1_mN", "F2_mN", "X1_mm"))):
-        for key in keys:
-            bad = np.flatnonzero((stage == st) & ~np.isfinite(cols[key]))
-            if bad.size:
-                raise ValueError(
-                    f"{key}: empty or non-finite cell at row {bad[0]} (stage {st}) of {path}"
-                )
-    return cols
-
-
-def _span(depth_mm: np.ndarray) -> str:
-    if depth_mm.size == 0:
-        return "none"
-    return f"{depth_mm.size} rows, {depth_mm[0]:g}..{depth_mm[-1]:g} mm"
 
 
 def _warn_fit(entry: dict, key: str, y: np.ndarray, rms: float, opts: LoadFitOptions) -> None:

@@ -183,7 +183,8 @@ class _Lines:
     with carriage returns would garble."""
 
     def __init__(self, total: int, desc: str):
-        self.total, self.desc, self.n, self.t0, self.postfix = total, desc, 0, time.perf_counter(), ""
+        self.total, self.desc, self.n, self.postfix = total, desc, 0, ""
+        self.t0 = time.perf_counter()
 
     def set_postfix_str(self, s: str, refresh: bool = True) -> None:
         if s.startswith("setup"):

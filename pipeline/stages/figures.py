@@ -12,8 +12,9 @@ import numpy as np
 from pipeline.config import paths
 from pipeline.config.io import read_columns
 from pipeline.config.schema import Config
-from pipeline.loads.fits import evaluate, read_fits, read_loads_table
+from pipeline.loads.fits import evaluate, read_fits
 from pipeline.loads.reduce import check_cells
+from pipeline.loads.tables import read_loads_table
 from pipeline.plot.style import DOUBLE, save, subplots
 
 __all__ = ["fig7", "fig8"]

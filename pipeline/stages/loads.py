@@ -17,15 +17,9 @@ from pipeline.config import paths
 from pipeline.config.conventions import error_pct, significant
 from pipeline.config.io import write_csv, write_json
 from pipeline.config.schema import Case, Config
-from pipeline.loads.fits import (
-    LOADS_COLUMNS,
-    fit_entry,
-    fits_document,
-    fits_provenance,
-    loads_rows,
-    read_loads_table,
-)
+from pipeline.loads.fits import fit_entry, fits_document
 from pipeline.loads.forces import depth_files, read_force_file
+from pipeline.loads.provenance import fits_provenance
 from pipeline.loads.reduce import (
     StageLoads,
     bin_widths,
@@ -33,6 +27,7 @@ from pipeline.loads.reduce import (
     reduce_depth,
     reduce_sweep,
 )
+from pipeline.loads.tables import LOADS_COLUMNS, loads_rows, read_loads_table
 
 __all__ = [
     "case_by_tag",

@@ -56,7 +56,8 @@ def _needle_setup(settings: dict, root: Path, bounds: dict | None = None) -> dic
     import needle
 
     ctx = _config_setup(settings, root)
-    from pipeline.loads.fits import check_provenance, read_fits
+    from pipeline.loads.fits import read_fits
+    from pipeline.loads.provenance import check_provenance
 
     fits_path = paths.user_file(settings["fits"], root)
     doc = read_fits(fits_path)  # the schema, and every fit plausible
@@ -295,7 +296,8 @@ def _coupled_setup(settings: dict, root: Path, bounds: dict | None = None) -> di
 
 def _coupled_evaluate(ctx: dict, x: dict) -> dict[str, Any]:
     import needle
-    from pipeline.coupling.loop import run_coupled, wire_solver
+    from pipeline.coupling.loop import run_coupled
+    from pipeline.coupling.solvers import wire_solver
 
     cfg, fem = ctx["cfg"], ctx["fem"]
     tissue, opts = needle_options(cfg, x)
