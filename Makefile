@@ -89,9 +89,10 @@ bench-wire-refined: $(INSTALLED)
 	$(PY) bench/bench_wire.py --refined
 
 TISSUE_OUT := results/tissue
-TISSUE_CODE := $(wildcard tissue/*.py pipeline/config/*.py) pipeline/__init__.py pipeline/__main__.py \
+# The config's sections are fem's, needle's and tissue's dataclasses: loading it imports all three.
+TISSUE_CODE := $(wildcard tissue/*.py fem/*.py needle/*.py pipeline/config/*.py pipeline/cli/tissue*.py) \
+               pipeline/__init__.py pipeline/__main__.py \
                pipeline/cli/__init__.py pipeline/cli/main.py pipeline/cli/errors.py \
-               pipeline/cli/tissue.py \
                pipeline/plot/__init__.py pipeline/plot/style.py pipeline/plot/tissue.py
 tissue: $(TISSUE_OUT)/tissue-check.json $(TISSUE_OUT)/recovery.csv
 
