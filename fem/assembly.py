@@ -161,7 +161,8 @@ def build_problem(
         raise ValueError(f"far_field = {far_field!r}: must be 'robin', 'dirichlet' or 'neumann'")
     m = mesh.mesh
     n, ne = m.p.shape[1], m.t.shape[1]
-    basis = Basis(m, _P1, intorder=0)
+    # No DOF locations (nothing uses them; they cost a mapping of every element).
+    basis = Basis(m, _P1, intorder=0, disable_doflocs=True)
     G = np.stack([phi.grad[:, :, 0].T for (phi,) in basis.basis], axis=1)  # (e, 4, 3)
     vol = basis.dx[:, 0].copy()
 
@@ -172,7 +173,7 @@ def build_problem(
         mu[el] = mu_0 * mag.mu_rec
         if not reduced:
             br = (mag.remanence * mag.direction)[:, None, None]
-            rhs += magnet_source_form.assemble(subdomain_basis(m, el), br=br)
+            rhs += magnet_source_form.assemble(subdomain_basis(m, el, basis.dofs), br=br)
     # COO data, not a matrix: scikit-fem's assemble() drops entries that are exactly zero
     # (right-angled elements), and the steel's scatter needs every element pair's entry.
     A = laplace_mu.coo_data(basis, mu=mu[:, None])
@@ -238,12 +239,22 @@ def build_problem(
     )
 
 
-def subdomain_basis(prob_or_mesh, elements) -> Basis:
+def subdomain_basis(prob_or_mesh, elements, dofs=None) -> Basis:
     """P1 basis (one quadrature point) on ``elements`` only (e.g. the steel at one depth).
 
-    prob_or_mesh : a :class:`Problem` or a scikit-fem mesh."""
-    mesh = prob_or_mesh.mesh.mesh if isinstance(prob_or_mesh, Problem) else prob_or_mesh
-    return Basis(mesh, _P1, elements=np.asarray(elements), intorder=0)
+    prob_or_mesh : a :class:`Problem` or a scikit-fem mesh. dofs : the mesh's scikit-fem
+    ``Dofs`` to share (default: a Problem's own). Sharing them and leaving out the DOF
+    locations makes a basis cost its elements only: scikit-fem otherwise numbers the DOFs
+    and maps the DOF locations of the *whole* mesh for every basis (0.05 s each on the
+    default mesh, three or more bases per depth; docs/performance.md)."""
+    if isinstance(prob_or_mesh, Problem):
+        mesh = prob_or_mesh.mesh.mesh
+        dofs = prob_or_mesh.basis.dofs if dofs is None else dofs
+    else:
+        mesh = prob_or_mesh
+    return Basis(
+        mesh, _P1, elements=np.asarray(elements), intorder=0, dofs=dofs, disable_doflocs=True
+    )
 
 
 def _scatter(indptr: np.ndarray, indices: np.ndarray, t: np.ndarray) -> np.ndarray:
