@@ -227,7 +227,9 @@ def sweep(
             if _is_vtu_depth(fem, depth):
                 bar.set_postfix_str(f"writing fields {tag}.vtu", refresh=True)
                 with atomic_path(Path(fields_dir) / f"{tag}.vtu") as tmp:
-                    study.field_mesh(sol, fem.vtu_radius).write(str(tmp), compression="lzma")
+                    # zlib, not lzma: 7x faster to write (0.4 s against 2.9 s for the
+                    # 0.38 mm needle at 150 mm), files 14 % larger (docs/performance.md).
+                    study.field_mesh(sol, fem.vtu_radius).write(str(tmp), compression="zlib")
             info = dict(res.info, seconds=time.perf_counter() - t0)
             out.append(info)
             bar.set_postfix(newton=sol.iterations, F_mN=f"{info['total_force_N'] * 1e3:.2f}")
