@@ -91,6 +91,10 @@ class NeedleStudy:
         self.shell_nodes = np.flatnonzero(
             needle.distance_to_solid(self.mesh.p.T, needle.length, prefilter=True) < reach
         )
+        # The elements with a node among them: the only ones the shell function can touch.
+        near = np.zeros(self.mesh.p.shape[1], bool)
+        near[self.shell_nodes] = True
+        self.shell_candidates = np.flatnonzero(near[self.mesh.t].any(axis=0))
         self.phi = None
         self._near = None
         self._far_source = None
@@ -208,8 +212,9 @@ class NeedleStudy:
         active = sol.active
         not_air[active] = True
         not_air[self.magnet_elements] = True
-        gt = g[self.mesh.t]
-        shell = np.flatnonzero((gt.max(axis=0) > 0) & (gt.min(axis=0) < 1) & ~not_air)
+        cand = self.shell_candidates  # ascending: the same elements, in the same order
+        gt = g[self.mesh.t[:, cand]]
+        shell = cand[(gt.max(axis=0) > 0) & (gt.min(axis=0) < 1) & ~not_air[cand]]
         H_shell = element_fields(self.prob, sol.phi, shell)
         if self.prob.reduced:
             xs = self.mesh.p[:, self.mesh.t[:, shell]].mean(axis=1).T
@@ -252,7 +257,6 @@ class NeedleStudy:
 
         p, t = self.mesh.p, self.mesh.t
         cen = p[:, t].mean(axis=1).T
-        s = np.clip(self.needle.project(cen), 0.0, self.needle.length)
         # The steel, and the cells farther than ``radius`` from the whole needle (coarse,
         # few): the dense band of small cells around the needle is left out.
         is_steel = np.zeros(t.shape[1], bool)
@@ -271,7 +275,8 @@ class NeedleStudy:
         H = element_fields(self.prob, sol.phi, keep)
         if self.prob.reduced:
             n_in = len(sol.active)
-            H[:n_in] += self.tube.at(cen[sol.active], s[sol.active])[0]
+            s = np.clip(self.needle.project(cen[sol.active]), 0.0, self.needle.length)
+            H[:n_in] += self.tube.at(cen[sol.active], s)[0]
             H[n_in:] += H_far
         B = mu_0 * H
         M_all = np.zeros((t.shape[1], 3))
