@@ -27,6 +27,7 @@ import numpy as np
 from scipy.constants import mu_0
 from scipy.spatial.transform import Rotation
 
+from fem.cuboid_grid import CuboidGrid
 from fem.settings import Magnet
 
 __all__ = ["MagnetSource", "magnet_source"]
@@ -34,17 +35,27 @@ __all__ = ["MagnetSource", "magnet_source"]
 
 @dataclasses.dataclass(frozen=True)
 class MagnetSource:
-    """Free-space field of a set of magnets as closed-form cells (see module doc)."""
+    """Free-space field of a set of magnets as closed-form cells (see module doc).
 
-    collection: object
-    polarisations: np.ndarray  # (k, 3) T, of each cell
+    A cuboid magnet's cells are a :class:`fem.cuboid_grid.CuboidGrid` (the same closed
+    form, summed vertex by vertex: 3-5x faster than magpylib's cell by cell); the other
+    cells (cylinders' rings) are the magpylib ``collection``."""
+
+    collection: object  # magpylib Collection of the cells not in a grid (may be empty)
+    polarisations: np.ndarray  # (k, 3) T, of each cell, magnets in order
+    grids: tuple = ()  # CuboidGrid per cuboid magnet
 
     def field_H(self, points: np.ndarray, chunk: int = 20000) -> np.ndarray:
         """H (A/m), shape (n, 3), at points (n, 3) m."""
         pts = np.atleast_2d(np.asarray(points, float))
-        out = np.empty_like(pts)
-        for i in range(0, len(pts), chunk):
-            out[i : i + chunk] = np.asarray(self.collection.getH(pts[i : i + chunk])).reshape(-1, 3)
+        out = np.zeros_like(pts)
+        for g in self.grids:
+            out += g.field_H(pts)
+        if len(self.collection.children):
+            for i in range(0, len(pts), chunk):
+                out[i : i + chunk] += np.asarray(
+                    self.collection.getH(pts[i : i + chunk])
+                ).reshape(-1, 3)
         return out
 
     def field_and_gradient(
@@ -147,9 +158,13 @@ def magnet_source(
         the module doc). A magnet with μrec = 1 is one cell.
     """
     specs = []  # (cell, chi, Br m̂)
+    grid_of = []  # per magnet: (first cell, cells per axis, the planes) for a cuboid, or None
     for m in magnets:
         chi = m.mu_rec - 1.0
-        cl = _cells(m, (1, 1, 1) if abs(chi) < 1e-12 else cells)
+        n_cells = (1, 1, 1) if abs(chi) < 1e-12 else cells
+        cl = _cells(m, n_cells)
+        grid_of.append((len(specs), tuple(n_cells), _planes(m, n_cells)) if m.type == "cuboid"
+                       else None)
         specs += [(cell, chi, m.remanence * m.direction) for cell in cl]
     n = len(specs)
     chis = np.array([s[1] for s in specs])
@@ -176,10 +191,29 @@ def magnet_source(
         pol = np.linalg.solve(A, br.reshape(-1)).reshape(n, 3)
     else:
         pol = br
+    grids, in_grid = [], np.zeros(n, bool)
+    for g in grid_of:
+        if g is not None:
+            first, shape, planes = g
+            k = int(np.prod(shape))
+            grids.append(CuboidGrid.build(planes, pol[first : first + k].reshape(*shape, 3)))
+            in_grid[first : first + k] = True
     coll = magpy.Collection(
-        *[src for (cell, *_), p in zip(specs, pol, strict=True) for src in cell.sources(p)]
+        *[
+            src
+            for (cell, *_), p, g in zip(specs, pol, in_grid, strict=True)
+            if not g
+            for src in cell.sources(p)
+        ]
     )
-    return MagnetSource(collection=coll, polarisations=pol)
+    return MagnetSource(collection=coll, polarisations=pol, grids=tuple(grids))
+
+
+def _planes(m: Magnet, n_cells) -> list[np.ndarray]:
+    """The planes (m) between a cuboid's cells along x, y and z, as :func:`_cells` cuts it."""
+    c, dim = np.asarray(m.centre, float), np.asarray(m.dimensions, float)
+    lo = c - 0.5 * dim
+    return [lo[a] + dim[a] * np.arange(int(n_cells[a]) + 1) / int(n_cells[a]) for a in range(3)]
 
 
 @dataclasses.dataclass(frozen=True)
