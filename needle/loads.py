@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numpy.polynomial import Polynomial
 
 __all__ = ["DistributedLoads", "FitLoads", "LoadsError", "PointLoads", "fits_from_document",
            "load_fits"]
@@ -59,6 +58,16 @@ class PointLoads:
 #: How far (fraction of the fits' deepest depth) a fitted X1 may overshoot the needle's
 #: ends, as a linear fit near a peak at the tip does, before the fits are refused.
 X1_SLACK = 0.01
+
+
+def _horner(coef: Sequence[float], x: float) -> float:
+    """Σ coef[i] x^i (ascending coefficients) by Horner's rule: the operations of numpy's
+    ``Polynomial(coef)(x)`` in the same order (so the same value, bit for bit), without
+    building a Polynomial per call (the model evaluates the fits at every increment)."""
+    acc = float(coef[-1])
+    for c in reversed(coef[:-1]):
+        acc = float(c) + acc * x
+    return acc
 
 
 @dataclass(frozen=True)
@@ -113,8 +122,8 @@ class FitLoads:
         if self.stage(depth_eval) == 1:
             if self.stage1_depth_max is not None:
                 mm = min(mm, self.stage1_depth_max * 1e3)
-            return np.array([depth]), ramp * np.array([Polynomial(self.stage1_F)(mm) * 1e-3])
-        x1 = float(Polynomial(self.stage2_X1)(mm) * 1e-3)
+            return np.array([depth]), ramp * np.array([_horner(self.stage1_F, mm) * 1e-3])
+        x1 = _horner(self.stage2_X1, mm) * 1e-3
         slack = X1_SLACK * self.depth_range[1]
         if not -slack <= x1 <= depth + slack:
             raise LoadsError(
@@ -122,8 +131,8 @@ class FitLoads:
                 f"{x1 * 1e3:.3g} mm, off the inserted needle [0, {depth * 1e3:g}] mm (the "
                 "two-point reduction does not represent these loads)")
         x1 = min(max(x1, 0.0), depth)  # within the tolerance: on the needle
-        f1 = Polynomial(self.stage2_F1)(mm) * 1e-3
-        f2 = Polynomial(self.stage2_F2)(mm) * 1e-3
+        f1 = _horner(self.stage2_F1, mm) * 1e-3
+        f2 = _horner(self.stage2_F2, mm) * 1e-3
         return np.array([x1, depth]), ramp * np.array([f1, f2])
 
 
