@@ -23,6 +23,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.lapack import dgesv as _dgesv
 
 from needle.params import ModelOptions, Tissue
 from needle.ritz import Shape, load_vectors, point_vector, polyline_load
@@ -148,6 +149,16 @@ def _substep1(k: np.ndarray, b: np.ndarray, tan_t: float, k_ax: float, ea: float
     return sol[:m], -lam, lam * tan_t, sol[m] + sol[m + 1] * l
 
 
+def _solve(k: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """``np.linalg.solve(k, rhs)`` by the same LAPACK routine (LU, dgesv) called directly:
+    the same solution, bit for bit, without numpy's per-call checks (a third of the cost
+    of the small solve done at every increment)."""
+    _, _, x, info = _dgesv(k, rhs)
+    if info != 0:
+        raise np.linalg.LinAlgError("Singular matrix")
+    return x
+
+
 def _substep1_condensed(k: np.ndarray, b: np.ndarray, extra: np.ndarray | None, tan_t: float,
                         k_ax: float, l: float, p_ins: float, g_tip: float):
     """Sub-step 1 with the axial unknowns and λ eliminated (same solution as :func:`_substep1`).
@@ -162,7 +173,7 @@ def _substep1_condensed(k: np.ndarray, b: np.ndarray, extra: np.ndarray | None, 
     cols[1][m - 2] = 1.0
     if extra is not None:
         cols.append(extra)
-    sol = np.linalg.solve(k, np.column_stack(cols))
+    sol = _solve(k, np.column_stack(cols))
     z, w = sol[:, 0], sol[:, 1]
     c = w[m - 2]
     den = k_ax * c + tan_t * tan_t

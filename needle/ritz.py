@@ -165,7 +165,7 @@ def point_vector(length: float, n: int, x: np.ndarray, der: int = 0) -> np.ndarr
     x = np.atleast_1d(np.asarray(x, float))
     idx, vals = _basis_at(x, length, n, der)
     out = np.zeros((x.size, 2 * n + 2))
-    np.put_along_axis(out, idx + 2, vals, axis=1)
+    out[np.arange(x.size)[:, None], idx + 2] = vals  # put_along_axis without its checks
     return out[:, 2:]
 
 
