@@ -121,6 +121,7 @@ class SteelCurve:
         object.__setattr__(self, "_interp", PchipInterpolator(self.h, m, extrapolate=False))
         object.__setattr__(self, "_dinterp", self._interp.derivative())
         object.__setattr__(self, "_m_last", float(m[-1]))
+        object.__setattr__(self, "_chi0", float(self._dinterp(0.0)))  # once, not per call
 
     def magnetisation(self, hmag: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(M, χ = M/H, χ_d = dM/dH)`` at field magnitudes ``hmag`` (A/m), each shape (n,)."""
@@ -129,7 +130,7 @@ class SteelCurve:
         hc = np.where(inside, hmag, self.h[-1])
         m = np.where(inside, self._interp(hc), self._m_last)
         chid = np.where(inside, self._dinterp(hc), 0.0)
-        chi0 = float(self._dinterp(0.0))
+        chi0 = self._chi0
         tiny = hmag < 1e-9 * self.h[-1]
         chi = np.where(tiny, chi0, m / np.where(tiny, 1.0, hmag))
         return m, chi, chid
