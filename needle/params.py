@@ -52,7 +52,9 @@ class Tissue:
                           ("poisson_ratio", "poisson_ratio"),
                           ("rupture_toughness", "rupture_toughness_N_per_m")):
             if getattr(self, name) is None:
-                raise ValueError(f"tissue.{key}: required key is missing")
+                alt = (" (or tissue.youngs_modulus_record, the gel's indentation record)"
+                       if name == "youngs_modulus" else "")
+                raise ValueError(f"tissue.{key}: required key is missing{alt}")
         if self.foundation == "given" and self.stiffness is None:
             raise ValueError('tissue.stiffness_kN_per_m2: required with foundation = "given"')
         if self.foundation == "elastic" and self.stiffness is not None \

@@ -31,7 +31,7 @@ import numpy as np
 
 from tissue.indentation import DEPTH, FORCE, clean_indentation, oliver_pharr
 
-__all__ = ["ModulusResult", "modulus_from_record", "read_indentation_csv"]
+__all__ = ["ModulusResult", "modulus_from_record", "modulus_of_record", "read_indentation_csv"]
 
 MM = 1e-3
 #: An indentation shallower than this (m) is taken for a record written in metres.
@@ -91,6 +91,8 @@ def read_indentation_csv(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarra
         i, j = header.index(DEPTH), header.index(FORCE)
         depth, force = [], []
         for row_no, row in enumerate(reader):
+            if not any(c.strip() for c in row):  # a blank line (e.g. at the end)
+                continue
             try:
                 depth.append(float(row[i]) if row[i].strip() else math.nan)
                 force.append(float(row[j]) if row[j].strip() else math.nan)
@@ -140,6 +142,33 @@ def _onset_model(h, P, b, h0, i_max, onset_fraction):
     return idx, b + c * s
 
 
+def _checked_fit(record, op: dict):
+    """Oliver–Pharr on a record that passed every check: ``(result, h, P, i_max)``."""
+    op = dict(op)
+    depth, force, from_file = _as_record(record)
+    _check_curve(depth, force, from_file)
+    drop_nan = op.pop("drop_nan", False)
+    h, P, _rows, i_max = clean_indentation(depth, force, drop_nan=drop_nan)
+    res = oliver_pharr(h, P, **op)
+    low = float(np.min(P - res.baseline))
+    if low < -NEGATIVE_FRACTION * res.P_max:
+        raise ValueError(f"{FORCE}: forces reach {low:.3g} N below the load-cell zero "
+                         f"({NEGATIVE_FRACTION:.0%} of P_max = {res.P_max:.3g} N); the load "
+                         "must be positive in compression")
+    return res, h, P, i_max
+
+
+def modulus_of_record(record, *, poisson: float, indenter_diameter: float = 10e-3,
+                      **op_options):
+    """E_T (Pa) of a gel from its indentation record, without the bootstrap: the
+    :class:`tissue.indentation.IndentationResult` of :func:`tissue.indentation.oliver_pharr`
+    (default fit window: the unloading points down to 20 % of the peak) on a record that
+    passed the same checks as :func:`modulus_from_record` (a one-line ValueError naming the
+    column otherwise).  What a config's ``youngs_modulus_record`` is read with."""
+    op = {"poisson": poisson, "indenter_diameter": indenter_diameter, **op_options}
+    return _checked_fit(record, op)[0]
+
+
 def modulus_from_record(
     record,
     *,
@@ -174,17 +203,9 @@ def modulus_from_record(
     """
     if isinstance(n_boot, bool) or not isinstance(n_boot, int) or n_boot < 20:
         raise ValueError(f"n_boot = {n_boot!r}: must be an integer >= 20")
-    depth, force, from_file = _as_record(record)
-    _check_curve(depth, force, from_file)
-    drop_nan = op_options.pop("drop_nan", False)
-    h, P, _rows, i_max = clean_indentation(depth, force, drop_nan=drop_nan)
     op = {"poisson": poisson, "indenter_diameter": indenter_diameter, **op_options}
-    res = oliver_pharr(h, P, **op)
-    low = float(np.min(P - res.baseline))
-    if low < -NEGATIVE_FRACTION * res.P_max:
-        raise ValueError(f"{FORCE}: forces reach {low:.3g} N below the load-cell zero "
-                         f"({NEGATIVE_FRACTION:.0%} of P_max = {res.P_max:.3g} N); the load "
-                         "must be positive in compression")
+    res, h, P, i_max = _checked_fit(record, op)
+    op.pop("drop_nan", None)  # h and P are clean now
 
     onset_fraction = op.get("onset_fraction", 0.1)
     fitted = P.copy()

@@ -1,4 +1,5 @@
-"""The input files a config names (centre lines, a B-H curve), found and hashed in one place.
+"""The input files a config names (centre lines, a B-H curve, an indentation record),
+found and hashed in one place.
 
 Make lists them as prerequisites (a missing one is an error, never a silent skip), the
 stage stamps hash them, and a study's cache key hashes them, so an edit of such a file
@@ -16,8 +17,9 @@ __all__ = ["file_sha256", "missing_files", "named_files", "user_files"]
 
 
 def user_files(cfg) -> dict[str, Path]:
-    """Input files the config names by path (centre lines, a B-H curve CSV), by config
-    key, as paths (relative paths from the repository root)."""
+    """Input files the config names by path (centre lines, a B-H curve CSV, the gel's
+    indentation record), by config key, as paths (relative paths from the repository
+    root)."""
     from fem.materials import NAMED_CURVES
 
     out = {}
@@ -26,6 +28,8 @@ def user_files(cfg) -> dict[str, Path]:
             out[f"cases[{i}].centre_line_csv"] = paths.user_file(case.centre_line_csv)
     if cfg.fem.linear_mur is None and cfg.fem.bh_curve not in NAMED_CURVES:
         out["fem.bh_curve"] = paths.user_file(cfg.fem.bh_curve)
+    if getattr(cfg, "tissue_record", None) is not None:
+        out["tissue.youngs_modulus_record"] = cfg.tissue_record.file
     return out
 
 

@@ -189,6 +189,8 @@ class Config:
     loads: Any = None
     tissue_check: Any = None
     coupling: Any = None
+    #: Where E_T came from when ``[tissue]`` names an indentation record (else None).
+    tissue_record: Any = None
 
     def case(self, diameter: float) -> Case:
         from pipeline.config.paths import diameter_tag
@@ -306,6 +308,9 @@ def build_config(raw: dict[str, Any]) -> Config:
     fem = table(raw, "fem", FemSettings, required=False) or FemSettings()
     loads = table(raw, "loads", LoadFitOptions, required=False) or LoadFitOptions()
     _check_sweep_uses(raw, sweep, fem, loads)
+    from pipeline.config.record import split_record
+
+    tissue_raw, record = split_record(raw.get("tissue"))
     return Config(
         name=name,
         cases=cases,
@@ -313,12 +318,13 @@ def build_config(raw: dict[str, Any]) -> Config:
         magnets=array_of_tables(raw, "magnets", Magnet),
         fem=fem,
         loads=loads,
-        tissue=table(raw, "tissue", Tissue),
+        tissue=table({"tissue": tissue_raw} if "tissue" in raw else {}, "tissue", Tissue),
         model=table(raw, "model", ModelOptions),
         air_check=table(raw, "air_check", AirCheck, required=False),
         fig10=fig10,
         tissue_check=table(raw, "tissue_check", PhantomSpec, required=False),
         coupling=coupling,
+        tissue_record=record,
     )
 
 
@@ -335,6 +341,9 @@ def resolved(cfg: Config) -> dict[str, Any]:
         if value is None:
             continue
         out[key] = [to_table(v) for v in value] if isinstance(value, tuple) else to_table(value)
+    if cfg.tissue_record is not None:  # the record, as written: E_T is what it gives
+        out["tissue"].pop("youngs_modulus_kPa", None)
+        out["tissue"].update(cfg.tissue_record.table())
     if cfg.fem.solver == "wire":  # keys the wire solver never reads are not part of it
         for key in IGNORED_BY_WIRE:
             out["fem"].pop(key, None)

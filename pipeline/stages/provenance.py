@@ -87,6 +87,10 @@ def _stage_inputs(cfg: Config) -> dict[str, Any]:
     stamps["loads"] = {"loads": r["loads"]}
     model_cases = [{k: v for k, v in c.items() if k != "arc_tip_deflection_mm"} for c in r["cases"]]
     stamps["model"] = {"cases": model_cases, **{k: r.get(k) for k in ("tissue", "model", "fig10")}}
+    # E_T from an indentation record: the record's bytes, not only the E_T they gave
+    record = ({"youngs_modulus_record_sha256": _file_sha(files["tissue.youngs_modulus_record"])}
+              if "tissue.youngs_modulus_record" in files else {})
+    stamps["model"].update(record)
     if cfg.loads.mode != "point_loads":  # the default leaves the stamp as it was
         stamps["model"]["loads_mode"] = cfg.loads.mode
     if cfg.coupling is not None and cfg.coupling.mode == "self_consistent":
@@ -99,6 +103,7 @@ def _stage_inputs(cfg: Config) -> dict[str, Any]:
                 )
             },
             **bh,
+            **record,
         }
     # The air check reads E from [model] and the reduction settings from [loads], no more.
     reduction = ("stage_moment_tol", "end_zone_mm")

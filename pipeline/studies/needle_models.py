@@ -76,6 +76,10 @@ def needle_options(cfg, x: dict):
                              '[tissue] foundation = "elastic": sample E_T_kPa and nu_T instead')
         tissue = dataclasses.replace(tissue, stiffness=x["K_T_kN_per_m2"] * 1e3)
     if "nu_T" in x:
+        if getattr(cfg, "tissue_record", None) is not None and "E_T_kPa" not in x:
+            # E_T read from a record with nu_T: Oliver-Pharr's E = (1 - nu^2) E_r
+            scale = (1.0 - x["nu_T"] ** 2) / (1.0 - tissue.poisson_ratio ** 2)
+            tissue = dataclasses.replace(tissue, youngs_modulus=tissue.youngs_modulus * scale)
         tissue = dataclasses.replace(tissue, poisson_ratio=x["nu_T"])
     if "E_T_kPa" in x:
         tissue = dataclasses.replace(tissue, youngs_modulus=x["E_T_kPa"] * 1e3)
