@@ -167,6 +167,29 @@ def test_tunnel_has_a_finite_incompressible_limit_and_scales_with_E(tmp_path):
     assert again.k_a == pytest.approx(7 * ka[0], rel=1e-12)
 
 
+@pytest.mark.slow
+def test_modes_solved_together_are_the_modes_solved_apart(tmp_path):
+    """gel_foundation_modes shares one assembly and AMG hierarchy between the modes; each
+    result is what gel_foundation gives alone, and lands in the cache under its key."""
+    from tissue.gel_fe import gel_foundation_modes
+
+    tiny = MeshSettings(wall_cells=1.0, growth=1.2, size_far=6e-3, layer_max=5e-3,
+                        layer_ratio=3.0)  # a coarse mesh: the sharing is tested, not values
+    small = dict(block=SMALL_BLOCK, mesh=tiny, cache_dir=tmp_path)
+    modes = [("uniform", None), ("tip", 3e-3), ("tip", 4e-3)]
+    first = gel_foundation(2.0, 0.49, SMALL["d"], SMALL["L"], mode="tip", decay_length=4e-3,
+                           **small)  # alone, cached
+    together = gel_foundation_modes(2.0, 0.49, SMALL["d"], SMALL["L"], modes=modes, **small)
+    assert [r.cached for r in together] == [False, False, True]
+    assert together[2].K_T == first.K_T and together[2].k_a == first.k_a
+    assert together[0].k_a == pytest.approx(first.k_a, rel=1e-8)  # the same axial solve
+    assert together[1].K_T != first.K_T  # the decay length matters
+    for (mode, lam), r in zip(modes, together, strict=True):
+        again = gel_foundation(2.0, 0.49, SMALL["d"], SMALL["L"], mode=mode, decay_length=lam,
+                               **small)
+        assert again.cached and again.K_T == r.K_T and again.k_a == r.k_a
+
+
 # ------------------------------------------------------------- E_T from a record ---
 def _paper_record(seed=0):
     return indentation_record(25.6e3, 0.5, seed=seed, hysteresis=0.15)

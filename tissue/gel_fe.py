@@ -39,9 +39,10 @@ between: the field varies on the scale of d across the tunnel but on the scale o
 mode (centimetres) along it, except within a few diameters of its two ends.  A mesh
 with isotropic d/4 elements along a 150 mm tunnel would need millions of unknowns.
 
-**Faces** (:data:`PHANTOM_BLOCK`): the gel sits in a container: the far end (x = X),
-the bottom (y = −H_b) and the side walls (z = ±W) are fixed; the top (y = +H_t) and the
-entry face (x = 0) are free; the tunnel's end face (its bottom, at x = L) is free, as
+**Faces** (:class:`Block`; the default :data:`GEL_BLOCK`, one container face 60 mm off
+and the rest far, docs/tissue.md says why): the far end (x = X), the bottom (y = −H_b)
+and the side walls (z = ±W) are fixed; the top (y = +H_t) and the entry face (x = 0) are
+free; the tunnel's end face (its bottom, at x = L) is free, as
 behind a bevel tip the gel is cut, not pushed.  y is vertical here, so the deflection
 plane x–y is vertical; the side walls then stay alike for the z-symmetry.
 
@@ -65,11 +66,15 @@ import numpy as np
 
 __all__ = [
     "Block",
+    "GEL_BLOCK",
+    "GEL_MESH",
     "GelFoundation",
     "LATERAL_MODES",
     "MeshSettings",
     "PHANTOM_BLOCK",
     "gel_foundation",
+    "gel_foundation_modes",
+    "is_cached",
     "mode_shape",
     "sphere_force_fe",
     "tunnel_mesh",
@@ -140,6 +145,15 @@ class Block:
 PHANTOM_BLOCK = Block(beyond=50e-3, below=60e-3, above=60e-3, half_width=60e-3)
 
 
+#: The block the FE models by default (docs/tissue.md, "The block: container faces and
+#: truncation", where the reasons are written down): one container face, fixed, 60 mm from
+#: the tunnel's axis (the paper's passive needles ran 50-70 mm from the gel's boundary),
+#: and every other face far enough (240 mm) to stand for gel that goes on: the paper gives
+#: no other dimension, so the domain is a truncation there, and doubling those distances
+#: must move K_T and k_a by < 2 % (scripts/gel_block_study.py).
+GEL_BLOCK = Block(beyond=240e-3, below=60e-3, above=240e-3, half_width=240e-3)
+
+
 @dataclass(frozen=True)
 class MeshSettings:
     """Mesh grading, relative to the needle diameter d where it says so.
@@ -186,6 +200,12 @@ class MeshSettings:
             layer_max=self.layer_max / factor,
             seed=self.seed,
         )
+
+
+#: The mesh of :data:`GEL_BLOCK`: the defaults with the cross-section's size allowed to
+#: grow to 60 mm far from the tunnel, where the field is smooth (the far mesh halved moves
+#: K_T and k_a by the amounts in docs/tissue.md).
+GEL_MESH = MeshSettings(size_far=60e-3)
 
 
 @dataclass(frozen=True)
@@ -242,8 +262,8 @@ def _layers(length: float, first_start: float, first_end: float, thickest: float
     return np.array(a + [rest / n] * n + b[::-1])
 
 
-def tunnel_mesh(d: float, L: float, block: Block = PHANTOM_BLOCK,
-                mesh: MeshSettings = MeshSettings()):
+def tunnel_mesh(d: float, L: float, block: Block = GEL_BLOCK,
+                mesh: MeshSettings = GEL_MESH):
     """Half (z ≥ 0) tetrahedral mesh of the block with the tunnel, as a ``skfem.MeshTet``.
 
     Named boundaries: ``tunnel`` (the wall, x ≤ L), ``symmetry`` (z = 0), ``fixed``
@@ -454,36 +474,26 @@ def _cache_path(cache_dir, key: dict) -> Path:
     return Path(cache_dir) / f"gel_fe_{digest}.json"
 
 
-def gel_foundation(
-    E: float,
-    nu: float,
-    d: float,
-    L: float,
-    *,
-    mode: str = "uniform",
-    decay_length: float | None = None,
-    block: Block = PHANTOM_BLOCK,
-    mesh: MeshSettings = MeshSettings(),
-    cache_dir: str | os.PathLike | None = None,
-) -> GelFoundation:
-    """K_T and k_a (N/m²) of the gel (E Pa, ν) around a tunnel of diameter d (m) and
-    embedded length L (m), for the lateral ``mode`` (:data:`LATERAL_MODES`; "tip" with
-    its ``decay_length`` in m) and a uniform axial translation.  One FE solve per unit
-    E, scaled by E; with ``cache_dir`` the per-unit-E result is read from or written to
-    a JSON file keyed by every input."""
-    _check_inputs(E, nu, d, L)
-    shape = mode_shape(mode, L, decay_length)
+def _cache_key(nu, d, L, mode, decay_length, block, mesh) -> dict:
     key = {"schema": SCHEMA, "nu": float(nu), "d": float(d), "L": float(L), "mode": mode,
            "block": asdict(block), "mesh": asdict(mesh)}
     if mode == "tip":
         key["decay_length"] = float(decay_length)
-    path = _cache_path(cache_dir, key) if cache_dir is not None else None
-    if path is not None and path.exists():
-        rec = json.loads(path.read_text())
-        return GelFoundation(E * rec["K_T_per_E"], E * rec["k_a_per_E"], E, nu, d, L, mode,
-                             rec["n_elements"], rec["n_unknowns"], rec["solve_cpu_s"],
-                             rec["solve_wall_s"], cached=True, settings=key)
+    return key
 
+
+def _write_cache(path: Path, rec: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    with os.fdopen(fd, "w") as fh:
+        json.dump(rec, fh, indent=1)
+    os.replace(tmp, path)
+
+
+def _solve_modes(nu: float, d: float, L: float, shapes: list, block: Block,
+                 mesh: MeshSettings) -> tuple[list[float], float, dict]:
+    """Per unit E: K_T/E for each lateral shape v(x) and k_a/E, from one mesh, one
+    assembly and one AMG hierarchy (a MINRES solve per mode); and the run's record."""
     m = tunnel_mesh(d, L, block, mesh)
     c0, w0 = time.process_time(), time.perf_counter()
     K, ub, pb = _mixed_system(m, nu)
@@ -492,33 +502,90 @@ def gel_foundation(
     dofs = np.union1d(held, sym)
     wall = ub.get_dofs("tunnel")
     xs = ub.doflocs[0]
-    lateral = np.zeros(ub.N)
     iy = wall.all("u^2")
-    lateral[iy] = shape(np.clip(xs[iy], 0.0, L))
+    values = []
+    for shape in shapes:
+        lateral = np.zeros(ub.N)
+        lateral[iy] = shape(np.clip(xs[iy], 0.0, L))
+        values.append(lateral)
     axial = np.zeros(ub.N)
     axial[wall.all("u^1")] = 1.0
-    (work_lat, work_ax), iters = _solve_dirichlet(K, ub, pb, nu, dofs, [lateral, axial])
+    works, iters = _solve_dirichlet(K, ub, pb, nu, dofs, [*values, axial])
     cpu, wall_t = time.process_time() - c0, time.perf_counter() - w0
     gauss, wts = np.polynomial.legendre.leggauss(32)
     edges = np.linspace(0.0, L, 65)  # composite Gauss: the "tip" mode varies on λ ≪ L
     xq = (0.5 * (edges[:-1, None] + edges[1:, None])
           + 0.5 * (edges[1:, None] - edges[:-1, None]) * gauss).ravel()
     wq = (0.5 * (edges[1:, None] - edges[:-1, None]) * wts).ravel()
-    v2 = float(np.sum(wq * shape(xq) ** 2))
     # half model: the full model's work is twice; energy ½K∫v² = full work / 2
-    K_T_per_E = 2.0 * work_lat / v2
-    k_a_per_E = 2.0 * work_ax / L
-    rec = {"K_T_per_E": K_T_per_E, "k_a_per_E": k_a_per_E, "n_elements": int(m.nelements),
-           "n_unknowns": int(K.shape[0]), "iterations": iters, "solve_cpu_s": cpu,
-           "solve_wall_s": wall_t, "key": key}
-    if path is not None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(fd, "w") as fh:
-            json.dump(rec, fh, indent=1)
-        os.replace(tmp, path)
-    return GelFoundation(E * K_T_per_E, E * k_a_per_E, E, nu, d, L, mode, rec["n_elements"],
-                         rec["n_unknowns"], cpu, wall_t, settings=key)
+    K_T = [2.0 * w / float(np.sum(wq * shape(xq) ** 2)) for w, shape in zip(works, shapes,
+                                                                             strict=False)]
+    run = {"n_elements": int(m.nelements), "n_unknowns": int(K.shape[0]), "iterations": iters,
+           "solve_cpu_s": cpu, "solve_wall_s": wall_t}
+    return K_T, 2.0 * works[-1] / L, run
+
+
+def gel_foundation_modes(
+    E: float,
+    nu: float,
+    d: float,
+    L: float,
+    *,
+    modes: list[tuple[str, float | None]],
+    block: Block = GEL_BLOCK,
+    mesh: MeshSettings = GEL_MESH,
+    cache_dir: str | os.PathLike | None = None,
+) -> list[GelFoundation]:
+    """:func:`gel_foundation` for several lateral ``modes`` ((mode, decay_length) pairs) of
+    one gel and tunnel: the modes not in the cache share one mesh, assembly and AMG
+    hierarchy (one MINRES solve each, and one axial solve), and each is cached under the
+    key :func:`gel_foundation` would use.  The times recorded are those of the shared run."""
+    _check_inputs(E, nu, d, L)
+    shapes = [mode_shape(mode, L, lam) for mode, lam in modes]
+    keys = [_cache_key(nu, d, L, mode, lam, block, mesh) for mode, lam in modes]
+    paths = [_cache_path(cache_dir, k) if cache_dir is not None else None for k in keys]
+    recs: list[dict | None] = [json.loads(p.read_text()) if p is not None and p.exists()
+                               else None for p in paths]
+    todo = [i for i, r in enumerate(recs) if r is None]
+    if todo:
+        K_T, k_a, run = _solve_modes(nu, d, L, [shapes[i] for i in todo], block, mesh)
+        for i, kt in zip(todo, K_T, strict=True):
+            recs[i] = {"K_T_per_E": kt, "k_a_per_E": k_a, **run, "key": keys[i]}
+            if paths[i] is not None:
+                _write_cache(paths[i], recs[i])
+    return [GelFoundation(E * r["K_T_per_E"], E * r["k_a_per_E"], E, nu, d, L, mode,
+                          r["n_elements"], r["n_unknowns"], r["solve_cpu_s"], r["solve_wall_s"],
+                          cached=i not in todo, settings=keys[i])
+            for i, (r, (mode, _)) in enumerate(zip(recs, modes, strict=True))]
+
+
+def is_cached(nu: float, d: float, L: float, *, mode: str = "uniform",
+              decay_length: float | None = None, block: Block = GEL_BLOCK,
+              mesh: MeshSettings = GEL_MESH, cache_dir=None) -> bool:
+    """True if :func:`gel_foundation` with these inputs would read its cache, not solve."""
+    key = _cache_key(nu, d, L, mode, decay_length, block, mesh)
+    return cache_dir is not None and _cache_path(cache_dir, key).exists()
+
+
+def gel_foundation(
+    E: float,
+    nu: float,
+    d: float,
+    L: float,
+    *,
+    mode: str = "uniform",
+    decay_length: float | None = None,
+    block: Block = GEL_BLOCK,
+    mesh: MeshSettings = GEL_MESH,
+    cache_dir: str | os.PathLike | None = None,
+) -> GelFoundation:
+    """K_T and k_a (N/m²) of the gel (E Pa, ν) around a tunnel of diameter d (m) and
+    embedded length L (m), for the lateral ``mode`` (:data:`LATERAL_MODES`; "tip" with
+    its ``decay_length`` in m) and a uniform axial translation.  One FE solve per unit
+    E, scaled by E; with ``cache_dir`` the per-unit-E result is read from or written to
+    a JSON file keyed by every input."""
+    return gel_foundation_modes(E, nu, d, L, modes=[(mode, decay_length)], block=block,
+                                mesh=mesh, cache_dir=cache_dir)[0]
 
 
 def sphere_force_fe(nu: float, a: float = 1.0, b: float = 20.0, *, size_inner: float = 0.15,

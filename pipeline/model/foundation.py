@@ -5,7 +5,8 @@ diameter, bending stiffness and embedded length (:func:`tissue.foundation.founda
 Every path into the needle model (the model stage, the coupled loop, the design tool, the
 studies) takes its tissue from :func:`case_tissue`, so all of them run the same foundation.
 The gel FE's results are cached on disk by their inputs (``build/gel/``) and in memory, so
-a rerun or a study does not solve the gel again for the same inputs.
+a rerun does not solve the gel again for the same inputs; a study samples E_T and ν_T, so it
+reads a table of FE results instead (:mod:`pipeline.model.gel_table`, ``use_table``).
 """
 
 from __future__ import annotations
@@ -15,11 +16,9 @@ import functools
 
 import needle
 from pipeline.config import paths
+from pipeline.model.gel_table import GEL_CACHE, active_table
 
-__all__ = ["GEL_CACHE", "case_tissue", "elastic_foundation"]
-
-#: Where the gel FE's results are cached (keyed by every input of a solve).
-GEL_CACHE = paths.BUILD / "gel"
+__all__ = ["GEL_CACHE", "case_tissue", "elastic_foundation", "prefetch"]
 
 
 @functools.lru_cache(maxsize=256)
@@ -39,7 +38,48 @@ def case_tissue(tissue: needle.Tissue, options: needle.ModelOptions,
     if tissue.foundation == "given":
         return tissue
     ei = needle.section(diameter, options.youngs_modulus)[0]
+    table = active_table()
+    if table is not None and tissue.foundation_method == "fe":  # a study's tabulated FE
+        K_T, k_a = table.foundation(paths.diameter_tag(diameter), float(tissue.youngs_modulus),
+                                    float(tissue.poisson_ratio), float(ei),
+                                    float(options.depth))
+        return dataclasses.replace(tissue, stiffness=K_T, axial_stiffness=k_a)
     f = elastic_foundation(tissue.foundation_method, float(tissue.youngs_modulus),
                            float(tissue.poisson_ratio), float(diameter), float(ei),
                            float(options.depth))
     return dataclasses.replace(tissue, stiffness=f.K_T, axial_stiffness=f.k_a)
+
+
+def _solve_one(args) -> None:  # a worker of prefetch: fills the disk cache
+    elastic_foundation(*args)
+
+
+def prefetch(tissue: needle.Tissue, options: needle.ModelOptions, diameters,
+             workers: int = 2) -> int:
+    """Solve the gel FE of every needle whose result is not cached yet, up to ``workers`` at
+    a time in separate processes (one solve is single-threaded and takes 30-60 s of CPU),
+    so that :func:`case_tissue` then reads the cache.  The answers are the same as solving
+    one after another; only the wall time changes.  Returns the number solved."""
+    if tissue.foundation == "given" or tissue.foundation_method != "fe":
+        return 0
+    from tissue.foundation import decay_length
+    from tissue.gel_fe import is_cached
+
+    E, nu, L = float(tissue.youngs_modulus), float(tissue.poisson_ratio), float(options.depth)
+    todo = []
+    for d in diameters:
+        ei = float(needle.section(d, options.youngs_modulus)[0])
+        if not is_cached(nu, float(d), L, mode="tip", decay_length=decay_length(E, nu, d, ei),
+                         cache_dir=GEL_CACHE):
+            todo.append(("fe", E, nu, float(d), ei, L))
+    if len(todo) < 2 or workers < 2:
+        for args in todo:
+            _solve_one(args)
+        return len(todo)
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    ctx = multiprocessing.get_context("spawn")  # a fresh interpreter: no inherited threads
+    with ProcessPoolExecutor(min(workers, len(todo)), mp_context=ctx) as pool:
+        list(pool.map(_solve_one, todo))
+    return len(todo)

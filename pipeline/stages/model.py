@@ -17,7 +17,7 @@ import needle
 from pipeline.config import paths
 from pipeline.config.io import write_csv, write_json
 from pipeline.loads.forces import read_distributed
-from pipeline.model.foundation import case_tissue
+from pipeline.model.foundation import case_tissue, prefetch
 from pipeline.model.table1 import TABLE1_COLUMNS, table1_row
 from pipeline.plot.model import plot_fig5, plot_fig9, plot_fig10
 
@@ -136,6 +136,8 @@ def write_model_outputs(
     """
     out_dir = Path(out_dir)
     options = cfg.model
+    # the gel FE of every needle, two at a time (cached: a rerun solves nothing)
+    prefetch(cfg.tissue, options, [c.diameter for c in cfg.cases])
     fits = _load_all_fits(cfg, options, fits_path, forces_dir)
     paper_forces = [c.insertion_force for c in cfg.cases]
     runs = _runs(cfg, options, paper_forces, fits)
