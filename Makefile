@@ -39,7 +39,8 @@ export MPLBACKEND := Agg
 export PYTHONHASHSEED := 0
 
 .PHONY: reproduce all test smoke lint bench bench-fem bench-needle bench-wire bench-wire-refined tissue clean distclean venv help \
-        sensitivity bands design fe-check compare docs report-check test-data bench-peer
+        sensitivity bands sensitivity-elastic bands-elastic design fe-check compare docs report-check \
+        test-data bench-peer
 
 help:
 	@sed -n '2,16p' Makefile
@@ -105,6 +106,10 @@ $(TISSUE_OUT)/recovery.csv: configs/paper.toml $(TISSUE_CODE) | $(INSTALLED)
 sensitivity bands: | $(INSTALLED)
 	$(RUN) study --config configs/studies/$@.toml
 	$(PY) -m pipeline.report run --kind study --dir results/studies/$@
+# The same with the foundation from elasticity (configs/paper_elastic.toml; gel FE tabulated).
+sensitivity-elastic bands-elastic: | $(INSTALLED)
+	$(RUN) study --config configs/studies/$(subst -,_,$@).toml
+	$(PY) -m pipeline.report run --kind study --dir results/studies/$(subst -,_,$@)
 
 # The design tool (pipeline/design/, its CLI pipeline/cli/design.py): DESIGN_ARGS for another request.
 DESIGN_ARGS ?= actuator --diameter-mm 0.38 --target-tip-mm 50 --distance-from-tip-mm 10
@@ -144,7 +149,7 @@ distclean: clean
 
 # ------------------------------------------------------------ the study ---
 # Goals that need the study graph read the config (through targets.mk).
-STUDY_GOALS := $(filter-out test lint smoke bench bench-fem bench-needle bench-wire bench-wire-refined tissue sensitivity bands design compare docs report-check clean distclean venv help,$(or $(MAKECMDGOALS),reproduce))
+STUDY_GOALS := $(filter-out test lint smoke bench bench-fem bench-needle bench-wire bench-wire-refined tissue sensitivity bands sensitivity-elastic bands-elastic design compare docs report-check clean distclean venv help,$(or $(MAKECMDGOALS),reproduce))
 
 ifneq ($(STUDY_GOALS),)
 # A bad CONFIG path is one line, before anything runs (make cannot use paths with spaces).

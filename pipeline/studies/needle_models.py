@@ -16,6 +16,7 @@ from pipeline.config import paths
 from pipeline.config.io import sha256_file
 from pipeline.loads.plane_field import PLANE_SPACING, PlaneField
 from pipeline.model.foundation import case_tissue
+from pipeline.model.gel_table import config_table, use_table
 from pipeline.studies.model import Model, outcome_name, tip_name
 
 __all__ = ["COUPLED", "NEEDLE", "WIRE", "PlaneField", "active_tips", "needle_options",
@@ -38,7 +39,7 @@ _NEEDLE_INPUTS = {
 }
 
 
-def _config_setup(settings: dict, root: Path) -> dict:
+def _config_setup(settings: dict, root: Path, bounds: dict | None = None) -> dict:
     from pipeline.config.schema import load_config, resolved
 
     cfg = load_config(paths.user_file(settings["config"], root))
@@ -49,13 +50,18 @@ def _config_setup(settings: dict, root: Path) -> dict:
     # names (a B-H curve, centre lines), which the resolved config holds only by path
     from pipeline.config.files import file_sha256
 
-    return {"cfg": cfg, "fingerprint": {"config": resolved(cfg), "files": file_sha256(cfg)}}
+    ctx = {"cfg": cfg, "fingerprint": {"config": resolved(cfg), "files": file_sha256(cfg)}}
+    table = config_table(cfg, bounds or {})
+    if table is not None:
+        ctx["gel_table"] = table
+        ctx["fingerprint"]["gel_table_sha256"] = table.fingerprint()
+    return ctx
 
 
 def _needle_setup(settings: dict, root: Path, bounds: dict | None = None) -> dict:
     import needle
 
-    ctx = _config_setup(settings, root)
+    ctx = _config_setup(settings, root, bounds)
     from pipeline.loads.fits import check_provenance, read_fits
 
     fits_path = paths.user_file(settings["fits"], root)
@@ -126,7 +132,8 @@ def steel_curve(js: float, chi0: float) -> Any:
 def _needle_evaluate(ctx: dict, x: dict) -> dict[str, float]:
     cfg = ctx["cfg"]
     tissue, opts = needle_options(cfg, x)
-    return active_tips(cfg, tissue, opts, ctx["fits"])
+    with use_table(ctx.get("gel_table")):
+        return active_tips(cfg, tissue, opts, ctx["fits"])
 
 
 def _needle_targets(ctx: dict) -> list[tuple[float, str, float | None]]:
@@ -175,7 +182,7 @@ def _plane_setup(settings: dict, root: Path, bounds: dict, reach: Callable,
     from fem import magnets_bounding_box
     from fem.sources import magnet_source
 
-    ctx = _config_setup(settings, root)
+    ctx = _config_setup(settings, root, bounds)
     cfg = ctx["cfg"]
     points = reach(cfg)
     fem = dataclasses.replace(cfg.fem, solver="wire")
@@ -248,7 +255,9 @@ def wire_loads(ctx: dict, x: dict) -> list:
 def _wire_evaluate(ctx: dict, x: dict) -> dict[str, float]:
     cfg = ctx["cfg"]
     tissue, opts = needle_options(cfg, x)
-    return active_tips(cfg, tissue, opts, wire_loads(ctx, x))
+    loads = wire_loads(ctx, x)
+    with use_table(ctx.get("gel_table")):
+        return active_tips(cfg, tissue, opts, loads)
 
 
 WIRE = Model(
@@ -298,6 +307,11 @@ def _coupled_setup(settings: dict, root: Path, bounds: dict | None = None) -> di
 
 
 def _coupled_evaluate(ctx: dict, x: dict) -> dict[str, Any]:
+    with use_table(ctx.get("gel_table")):
+        return _coupled_run(ctx, x)
+
+
+def _coupled_run(ctx: dict, x: dict) -> dict[str, Any]:
     import needle
     from pipeline.coupling.loop import run_coupled, wire_solver
 
