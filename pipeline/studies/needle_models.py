@@ -16,6 +16,7 @@ from pipeline.config import paths
 from pipeline.config.io import sha256_file
 from pipeline.loads.plane_field import PLANE_SPACING, PlaneField
 from pipeline.model.foundation import case_tissue
+from pipeline.model.gel_table import config_table, use_table
 from pipeline.studies.model import Model, outcome_name, tip_name
 
 __all__ = ["COUPLED", "NEEDLE", "WIRE", "PlaneField", "active_tips", "needle_options",
@@ -38,7 +39,7 @@ _NEEDLE_INPUTS = {
 }
 
 
-def _config_setup(settings: dict, root: Path) -> dict:
+def _config_setup(settings: dict, root: Path, bounds: dict | None = None) -> dict:
     from pipeline.config.schema import load_config, resolved
 
     cfg = load_config(paths.user_file(settings["config"], root))
@@ -49,13 +50,18 @@ def _config_setup(settings: dict, root: Path) -> dict:
     # names (a B-H curve, centre lines), which the resolved config holds only by path
     from pipeline.config.files import file_sha256
 
-    return {"cfg": cfg, "fingerprint": {"config": resolved(cfg), "files": file_sha256(cfg)}}
+    ctx = {"cfg": cfg, "fingerprint": {"config": resolved(cfg), "files": file_sha256(cfg)}}
+    table = config_table(cfg, bounds or {})
+    if table is not None:
+        ctx["gel_table"] = table
+        ctx["fingerprint"]["gel_table_sha256"] = table.fingerprint()
+    return ctx
 
 
 def _needle_setup(settings: dict, root: Path, bounds: dict | None = None) -> dict:
     import needle
 
-    ctx = _config_setup(settings, root)
+    ctx = _config_setup(settings, root, bounds)
     from pipeline.loads.fits import read_fits
     from pipeline.loads.provenance import check_provenance
 
@@ -77,6 +83,10 @@ def needle_options(cfg, x: dict):
                              '[tissue] foundation = "elastic": sample E_T_kPa and nu_T instead')
         tissue = dataclasses.replace(tissue, stiffness=x["K_T_kN_per_m2"] * 1e3)
     if "nu_T" in x:
+        if getattr(cfg, "tissue_record", None) is not None and "E_T_kPa" not in x:
+            # E_T read from a record with nu_T: Oliver-Pharr's E = (1 - nu^2) E_r
+            scale = (1.0 - x["nu_T"] ** 2) / (1.0 - tissue.poisson_ratio ** 2)
+            tissue = dataclasses.replace(tissue, youngs_modulus=tissue.youngs_modulus * scale)
         tissue = dataclasses.replace(tissue, poisson_ratio=x["nu_T"])
     if "E_T_kPa" in x:
         tissue = dataclasses.replace(tissue, youngs_modulus=x["E_T_kPa"] * 1e3)
@@ -123,7 +133,8 @@ def steel_curve(js: float, chi0: float) -> Any:
 def _needle_evaluate(ctx: dict, x: dict) -> dict[str, float]:
     cfg = ctx["cfg"]
     tissue, opts = needle_options(cfg, x)
-    return active_tips(cfg, tissue, opts, ctx["fits"])
+    with use_table(ctx.get("gel_table")):
+        return active_tips(cfg, tissue, opts, ctx["fits"])
 
 
 def _needle_targets(ctx: dict) -> list[tuple[float, str, float | None]]:
@@ -172,7 +183,7 @@ def _plane_setup(settings: dict, root: Path, bounds: dict, reach: Callable,
     from fem import magnets_bounding_box
     from fem.sources import magnet_source
 
-    ctx = _config_setup(settings, root)
+    ctx = _config_setup(settings, root, bounds)
     cfg = ctx["cfg"]
     points = reach(cfg)
     fem = dataclasses.replace(cfg.fem, solver="wire")
@@ -245,7 +256,9 @@ def wire_loads(ctx: dict, x: dict) -> list:
 def _wire_evaluate(ctx: dict, x: dict) -> dict[str, float]:
     cfg = ctx["cfg"]
     tissue, opts = needle_options(cfg, x)
-    return active_tips(cfg, tissue, opts, wire_loads(ctx, x))
+    loads = wire_loads(ctx, x)
+    with use_table(ctx.get("gel_table")):
+        return active_tips(cfg, tissue, opts, loads)
 
 
 WIRE = Model(
@@ -295,6 +308,11 @@ def _coupled_setup(settings: dict, root: Path, bounds: dict | None = None) -> di
 
 
 def _coupled_evaluate(ctx: dict, x: dict) -> dict[str, Any]:
+    with use_table(ctx.get("gel_table")):
+        return _coupled_run(ctx, x)
+
+
+def _coupled_run(ctx: dict, x: dict) -> dict[str, Any]:
     import needle
     from pipeline.coupling.loop import run_coupled
     from pipeline.coupling.solvers import wire_solver
