@@ -150,8 +150,12 @@ def _cg(A, b, rtol, ml, maxiter):
 
 
 #: Newton steps at which the AMG hierarchy is rebuilt for the current Jacobian; later
-#: steps precondition with the last one built.
-_AMG_REBUILD_STEPS = 2
+#: steps precondition with the last one built. One: with the warm start and the start
+#: patch, the first step's Jacobian is close to the later ones' (the default 0.38 mm
+#: sweep: 15 hierarchies instead of 30, 0.26 CPU s each, for 15 % more CG iterations,
+#: 15 % less solve time; the same Newton steps; docs/performance.md). The first depth,
+#: from φ = 0, took 54 CG iterations instead of 44.
+_AMG_REBUILD_STEPS = 1
 
 #: Inexact Newton (Eisenstat-Walker): each step's CG stops at a relative residual of
 #: min(_FORCING, the Newton residual), never below ``cg_rtol``. Far from the solution a
