@@ -125,12 +125,16 @@ class FitLoads:
             return np.array([depth]), ramp * np.array([_horner(self.stage1_F, mm) * 1e-3])
         x1 = _horner(self.stage2_X1, mm) * 1e-3
         slack = X1_SLACK * self.depth_range[1]
-        if not -slack <= x1 <= depth + slack:
+        # The fit is checked at the depth it is evaluated at: below the fitted range (a
+        # needle already in stage 2 at the first solved depth) X1 there may lie beyond the
+        # shorter needle's tip, where it is clipped with the tip, as a fit within the
+        # tolerance is; the ramp scales both loads down to zero at zero depth.
+        if not -slack <= x1 <= depth_eval + slack:
             raise LoadsError(
                 f"diameters.{self.diameter * 1e3:.2f}.stage2.X1_mm: the fit puts F1 at "
-                f"{x1 * 1e3:.3g} mm, off the inserted needle [0, {depth * 1e3:g}] mm (the "
-                "two-point reduction does not represent these loads)")
-        x1 = min(max(x1, 0.0), depth)  # within the tolerance: on the needle
+                f"{x1 * 1e3:.3g} mm, off the inserted needle [0, {depth_eval * 1e3:g}] mm "
+                "(the two-point reduction does not represent these loads)")
+        x1 = min(max(x1, 0.0), depth)  # on the needle
         f1 = _horner(self.stage2_F1, mm) * 1e-3
         f2 = _horner(self.stage2_F2, mm) * 1e-3
         return np.array([x1, depth]), ramp * np.array([f1, f2])

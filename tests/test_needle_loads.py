@@ -136,6 +136,25 @@ def test_below_the_fitted_range_the_loads_ramp_from_zero(tmp_path):
     assert x4[-1] == 4e-3 and x4[0] <= 4e-3
 
 
+def test_below_the_fitted_range_an_x1_beyond_the_short_needle_acts_at_its_tip(tmp_path):
+    """Stage 2 from the first solved depth (10 mm) with X1 = 9.64 mm there: at 1 mm, F1 acts
+    at the tip (clipped, as within the tolerance), not an error; a fit off the needle at
+    the depth it is evaluated at is still refused."""
+    raw = _broken(
+        lambda b: b.update(depth_range_mm=[10.0, 150.0], switch_depth_mm=5.0, stage1=None,
+                           stage2={**b["stage2"], "X1_mm": [9.64]})
+    )
+    fits = load_fits(_write(tmp_path, raw), 0.38e-3)
+    x10, f10 = fits(10e-3)
+    x1, f1 = fits(1e-3)
+    np.testing.assert_allclose(x10, [9.64e-3, 10e-3])
+    np.testing.assert_allclose(x1, [1e-3, 1e-3])
+    np.testing.assert_allclose(f1, 0.1 * f10)
+    raw["diameters"]["0.38"]["stage2"]["X1_mm"] = [12.0]  # past the tip at 10 mm
+    with pytest.raises(LoadsError, match="off the inserted needle"):
+        load_fits(_write(tmp_path, raw), 0.38e-3)(1e-3)
+
+
 def test_point_loads_validate():
     with pytest.raises(ValueError, match="distances_from_tip_mm"):
         PointLoads((1e-3, 2e-3), (0.0,))
