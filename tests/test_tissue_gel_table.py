@@ -100,14 +100,15 @@ def test_the_table_is_one_fe_run_per_needle_and_nu_node(monkeypatch):
 
     monkeypatch.setattr(gel_fe, "gel_foundation_modes", fake_modes)
     bounds = {"nu_T": (0.45, 0.499), "E_T_kPa": (25.0, 26.2), "beta_deg": (0.5, 7.0)}
-    table = gt.config_table(CFG, bounds)
+    table = gt.config_table(CFG, bounds, workers=1)  # in this process: the fake FE
     assert table.E == (25.0e3, 26.2e3) and len(table.nu) == 3 and len(calls) == 9
     nu, d, lams = calls[0]
     ei = needle.section(d, CFG.model.youngs_modulus)[0]
     assert lams == pytest.approx((decay_length(25.0e3, nu, d, ei), decay_length(26.2e3, nu, d, ei)))
-    again = gt.config_table(CFG, bounds)
+    again = gt.config_table(CFG, bounds, workers=1)
     assert again.fingerprint() == table.fingerprint()
-    one = gt.config_table(CFG, {"beta_deg": (0.5, 7.0)})  # E_T and nu_T as the config has them
+    # E_T and nu_T as the config has them
+    one = gt.config_table(CFG, {"beta_deg": (0.5, 7.0)}, workers=1)
     assert one.E == (CFG.tissue.youngs_modulus,) and one.nu == (CFG.tissue.poisson_ratio,)
     assert one.fingerprint() != table.fingerprint()
     given = load_config(paths.DEFAULT_CONFIG)

@@ -116,30 +116,47 @@ class GelTable:
         return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
-def build_table(needles: dict, length: float, nu: tuple[float, ...], E: tuple[float, ...], *,
-                cache_dir=None, **fe_options) -> GelTable:
-    """The table for ``needles`` ({tag: (d m, EI N·m²)}) at embedded ``length`` (m), over
-    the ν nodes ``nu`` and the E_T nodes ``E`` (Pa, ascending; one or two), from the gel FE
-    (``fe_options``: ``block``, ``mesh``), cached in ``cache_dir``."""
+def _node_run(args) -> list[tuple[float, float]]:
+    """One (needle, ν node) FE run: [(K_T/E, k_a/E) per E node]; a worker of build_table."""
     from tissue.foundation import decay_length
     from tissue.gel_fe import gel_foundation_modes
 
+    d, EI, length, v, E, cache_dir, fe_options = args
+    modes = [("tip", decay_length(e, v, d, EI)) for e in E]
+    res = gel_foundation_modes(1.0, v, d, length, modes=modes, cache_dir=cache_dir, **fe_options)
+    return [(r.K_T, r.k_a) for r in res]  # per unit E
+
+
+def build_table(needles: dict, length: float, nu: tuple[float, ...], E: tuple[float, ...], *,
+                cache_dir=None, workers: int = 2, **fe_options) -> GelTable:
+    """The table for ``needles`` ({tag: (d m, EI N·m²)}) at embedded ``length`` (m), over
+    the ν nodes ``nu`` and the E_T nodes ``E`` (Pa, ascending; one or two), from the gel FE
+    (``fe_options``: ``block``, ``mesh``), cached in ``cache_dir``; the runs not cached are
+    solved ``workers`` processes at a time (the answers do not depend on it)."""
     if not 1 <= len(E) <= 2 or list(E) != sorted(E):
         raise ValueError(f"E nodes = {E!r}: one or two, ascending")
+    jobs = [(d, float(EI), float(length), float(v), tuple(E), cache_dir, fe_options)
+            for d, EI in needles.values() for v in nu]
+    if workers > 1 and len(jobs) > 1 and cache_dir is not None:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(min(workers, len(jobs)),
+                                 mp_context=multiprocessing.get_context("spawn")) as pool:
+            results = list(pool.map(_node_run, jobs))
+    else:
+        results = [_node_run(j) for j in jobs]
     kt, ka, ei = {}, {}, {}
-    for tag, (d, EI) in needles.items():
-        rows, axial = [], []
-        for v in nu:
-            modes = [("tip", decay_length(e, v, d, EI)) for e in E]
-            res = gel_foundation_modes(1.0, v, d, length, modes=modes, cache_dir=cache_dir,
-                                       **fe_options)
-            rows.append([r.K_T for r in res])  # per unit E
-            axial.append(res[0].k_a)
-        kt[tag], ka[tag], ei[tag] = rows, axial, float(EI)
+    it = iter(results)
+    for tag, (_d, EI) in needles.items():
+        rows = [next(it) for _ in nu]
+        kt[tag] = [[k for k, _ in row] for row in rows]
+        ka[tag] = [row[0][1] for row in rows]
+        ei[tag] = float(EI)
     return GelTable(tuple(map(float, nu)), tuple(map(float, E)), float(length), ei, kt, ka)
 
 
-def config_table(cfg, bounds: dict) -> GelTable | None:
+def config_table(cfg, bounds: dict, workers: int = 2) -> GelTable | None:
     """With the elastic law's gel FE: the table of FE results over the sampled E_T and ν_T
     (``bounds``: {name: (low, high)} in the study's input units; else the config's values)
     that every sample reads; else None."""
@@ -157,7 +174,7 @@ def config_table(cfg, bounds: dict) -> GelTable | None:
     needles = {paths.diameter_tag(c.diameter):
                (c.diameter, needle.section(c.diameter, cfg.model.youngs_modulus)[0])
                for c in cfg.cases}
-    return build_table(needles, cfg.model.depth, nu, E, cache_dir=GEL_CACHE)
+    return build_table(needles, cfg.model.depth, nu, E, cache_dir=GEL_CACHE, workers=workers)
 
 
 _ACTIVE: contextvars.ContextVar[GelTable | None] = contextvars.ContextVar("gel_table",
