@@ -5,9 +5,10 @@ at points that are not nodes of the table.
 
 Builds the table a study would build (its model config, its E_T and nu_T ranges; the FE
 results cached in build/gel/, so a study afterwards solves nothing), then solves the gel FE
-at held-out points (nu_T = 0.49 and 0.46, E_T = 25.6 and 26.0 kPa, every needle: one FE run
-each, minutes in all) and prints the table's error there, and how much K_T/E_T changes
-across the E_T range (the tip mode's decay length follows E_T). docs/results.md quotes it.
+at held-out points (nu_T = 0.49, E_T = 25.6 kPa for every needle; nu_T = 0.46, E_T = 26.0
+kPa for the 0.38 mm one: one FE run each, minutes in all) and prints the table's error
+there, and how much K_T/E_T changes across the E_T range (the tip mode's decay length
+follows E_T). docs/results.md quotes it.
 """
 
 from __future__ import annotations
@@ -22,7 +23,9 @@ from pipeline.model.foundation import GEL_CACHE
 from pipeline.model.gel_table import config_table
 from pipeline.studies.spec import load_study
 
-HELD_OUT = ((0.49, 25.6e3), (0.46, 26.0e3))
+#: (nu_T, E_T Pa, needles): the first is what `make` solves for configs/paper_elastic.toml
+#: (cached after it), the second costs one FE run.
+HELD_OUT = ((0.49, 25.6e3, ("d0.38", "d0.51", "d0.64")), (0.46, 26.0e3, ("d0.38",)))
 
 
 def main(argv=None) -> int:
@@ -50,9 +53,11 @@ def main(argv=None) -> int:
     print("| needle | nu | E_T (kPa) | K_T FE (kN/m^2) | table | error | k_a FE | table | error |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     worst = 0.0
-    for nu, E in HELD_OUT:
+    for nu, E, tags in HELD_OUT:
         for case in cfg.cases:
             tag = paths.diameter_tag(case.diameter)
+            if tag not in tags:
+                continue
             ei = needle.section(case.diameter, cfg.model.youngs_modulus)[0]
             fe = foundation("fe", E, nu, case.diameter, ei, cfg.model.depth, cache_dir=GEL_CACHE)
             kt, ka = table.foundation(tag, E, nu, ei, cfg.model.depth)

@@ -144,3 +144,18 @@ def test_a_study_that_samples_nu_T_rereads_the_records_E_T():
         build_config(_raw(poisson_ratio=0.45)).tissue.youngs_modulus, rel=1e-12)
     tissue, _ = needle_options(cfg, {"nu_T": 0.45, "E_T_kPa": 25.0})
     assert tissue.youngs_modulus == 25.0e3
+
+
+@pytest.mark.parametrize(("name", "rng", "text"), [
+    ("nu_T", [0.45, 0.5], r"\(nu_T\)\.range = \[0\.45, 0\.5\]: must lie inside \(-1, 0\.5\)"),
+    ("E_T_kPa", [-1.0, 26.2], r"\(E_T_kPa\)\.range = \[-1, 26\.2\]: must lie inside \(0, inf\)"),
+])
+def test_an_elastic_study_refuses_nu_T_at_one_half_and_E_T_at_zero(name, rng, text):
+    from pipeline.studies.spec import parse_study
+
+    path = paths.CONFIGS / "studies" / "sensitivity_elastic.toml"
+    raw = load_toml(path)
+    next(i for i in raw["inputs"] if i["name"] == name)["range"] = rng
+    with pytest.raises(ConfigError, match=text) as err:
+        parse_study(raw, path)
+    assert "\n" not in str(err.value)

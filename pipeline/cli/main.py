@@ -212,14 +212,21 @@ def main(argv: list[str] | None = None) -> int:
 
         return design_main(argv[1:])
     args = _parser().parse_args(argv)
-    t0, c0 = time.perf_counter(), time.process_time()
+    import resource
+
+    def children_cpu() -> float:  # worker processes a step waited for (the gel FE's)
+        r = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return r.ru_utime + r.ru_stime
+
+    t0, c0, k0 = time.perf_counter(), time.process_time(), children_cpu()
     rc = report_errors(_run, args)
     timing = timing_file(args)
     if rc == 0 and timing is not None:  # apart from the results: their bytes stay the same
         from pipeline.config.io import write_json
 
+        cpu = time.process_time() - c0 + children_cpu() - k0
         write_json(timing, {"step": args.step, "wall_seconds": round(time.perf_counter() - t0, 2),
-                            "cpu_seconds": round(time.process_time() - c0, 2)})
+                            "cpu_seconds": round(cpu, 2)})
     return rc
 
 

@@ -135,17 +135,22 @@ def build_table(needles: dict, length: float, nu: tuple[float, ...], E: tuple[fl
     solved ``workers`` processes at a time (the answers do not depend on it)."""
     if not 1 <= len(E) <= 2 or list(E) != sorted(E):
         raise ValueError(f"E nodes = {E!r}: one or two, ascending")
+    from tissue.foundation import decay_length
+    from tissue.gel_fe import is_cached
+
     jobs = [(d, float(EI), float(length), float(v), tuple(E), cache_dir, fe_options)
             for d, EI in needles.values() for v in nu]
-    if workers > 1 and len(jobs) > 1 and cache_dir is not None:
+    todo = [j for j in jobs if not all(
+        is_cached(j[3], j[0], j[2], mode="tip", decay_length=decay_length(e, j[3], j[0], j[1]),
+                  cache_dir=cache_dir, **fe_options) for e in E)]
+    if workers > 1 and len(todo) > 1 and cache_dir is not None:  # the runs not cached, in parallel
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        with ProcessPoolExecutor(min(workers, len(jobs)),
+        with ProcessPoolExecutor(min(workers, len(todo)),
                                  mp_context=multiprocessing.get_context("spawn")) as pool:
-            results = list(pool.map(_node_run, jobs))
-    else:
-        results = [_node_run(j) for j in jobs]
+            list(pool.map(_node_run, todo))  # fills the cache
+    results = [_node_run(j) for j in jobs]  # reads the cache (solves what is not in it)
     kt, ka, ei = {}, {}, {}
     it = iter(results)
     for tag, (_d, EI) in needles.items():
