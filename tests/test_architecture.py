@@ -101,7 +101,7 @@ def test_no_private_names_across_modules():
 
 
 def test_pipeline_rooms_stay_small():
-    """No subpackage of pipeline/ over 10 modules, no module over 400 lines."""
+    """No subpackage of pipeline/ over 10 modules, no module over 350 lines."""
     for sub in sorted(p for p in (ROOT / "pipeline").iterdir() if p.is_dir()
                       and (p / "__init__.py").exists()):
         mods = [f for f in sub.glob("*.py") if f.name != "__init__.py"]
@@ -110,4 +110,4 @@ def test_pipeline_rooms_stay_small():
                 if f.name not in ("__init__.py", "__main__.py")], "pipeline/ top level: modules"
     for f in (ROOT / "pipeline").rglob("*.py"):
         n = len(f.read_text().splitlines())
-        assert n <= 400, f"{f.relative_to(ROOT)}: {n} lines"
+        assert n <= 350, f"{f.relative_to(ROOT)}: {n} lines"

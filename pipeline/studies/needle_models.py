@@ -22,8 +22,6 @@ from pipeline.studies.model import Model, outcome_name, tip_name
 __all__ = ["COUPLED", "NEEDLE", "WIRE", "PlaneField", "active_tips", "needle_options",
            "sample_magnets", "steel_curve", "wire_loads"]
 
-_INF = math.inf
-
 # ------------------------------------------------------------------ needle ---
 # The insertion model fed by fixed FE fits. Per sample: the tissue and model options
 # take the sampled values, P is recalibrated per diameter so that the passive experiment
@@ -31,9 +29,9 @@ _INF = math.inf
 # active needle is simulated with the fits.
 
 _NEEDLE_INPUTS = {
-    "K_T_kN_per_m2": (0.0, _INF),
+    "K_T_kN_per_m2": (0.0, math.inf),
     "nu_T": (-1.0, 0.5),
-    "E_T_kPa": (0.0, _INF),
+    "E_T_kPa": (0.0, math.inf),
     "increment_mm": (0.0, 150.0),
     "beta_deg": (0.0, 89.0),
 }
@@ -165,8 +163,8 @@ NEEDLE = Model(
 
 _WIRE_INPUTS = {
     **_NEEDLE_INPUTS,
-    "magnet_x_mm": (-_INF, _INF),
-    "offset_mm": (0.0, _INF),
+    "magnet_x_mm": (-math.inf, math.inf),
+    "offset_mm": (0.0, math.inf),
     "Js_T": (0.0, 3.0),
     "chi0": (0.0, 1e5),
 }
