@@ -9,8 +9,12 @@ tube field, tables), per depth the unknowns, Newton iterations, solve time and l
 the total wall time.
 Outputs go to a temporary folder (or ``--out DIR``).
 
+With ``--profile``, each sweep runs under cProfile with CPU time as its clock and ends with
+where its CPU seconds went (set-up, AMG hierarchies, CG, patch solves, the rest of Newton,
+loads, VTU files): the table of docs/performance.md.
+
 Usage: PYTHONPATH=. python bench/bench_fem.py [--config configs/paper.toml] [--out DIR]
-       [--diameters 0.38,0.51] [--depths 30,60] [--kernels-only]
+       [--diameters 0.38,0.51] [--depths 30,60] [--kernels-only] [--profile]
 """
 
 from __future__ import annotations
@@ -93,6 +97,50 @@ def bench_setup(mesh_path: Path, cfg, case) -> None:
     )
 
 
+def cpu_of_setup(prof) -> float:
+    import pstats
+
+    code = NeedleStudy.__init__.__code__
+    key = (code.co_filename, code.co_firstlineno, code.co_name)
+    return pstats.Stats(prof).stats.get(key, (0, 0, 0, 0.0))[3]
+
+
+def cpu_split(prof, setup_cpu: float, total_cpu: float) -> None:
+    """Print where a profiled sweep's CPU seconds went (cumulative times of its parts)."""
+    import pstats
+
+    from fem import magnetostatics as ms
+    from fem import sweep as sw
+
+    stats = pstats.Stats(prof).stats
+
+    def cum(code) -> float:
+        key = (code.co_filename, code.co_firstlineno, code.co_name)
+        return stats[key][3] if key in stats else 0.0
+
+    import pyamg
+
+    newton = cum(ms.solve.__code__)
+    parts = {
+        "set-up (NeedleStudy.__init__)": setup_cpu,
+        "AMG hierarchies": cum(pyamg.smoothed_aggregation_solver.__code__),
+        "CG iterations": cum(ms._cg.__code__),
+        "patch solves (start and tip, with their set-up)": cum(ms._Patch.solve.__code__)
+        + cum(ms._Patch.__init__.__code__),
+    }
+    parts["the rest of Newton (residuals, line search, steel block)"] = newton - sum(
+        list(parts.values())[1:]
+    )
+    parts["loads (Kelvin + eggshell, binning)"] = cum(sw.NeedleStudy.loads.__code__)
+    parts["VTU fields (field_mesh + write)"] = cum(sw.NeedleStudy.field_mesh.__code__) + sum(
+        v[3] for k, v in stats.items() if k[0].endswith("meshio/_mesh.py") and k[2] == "write"
+    )
+    parts["other (CSV files, progress bar, ...)"] = total_cpu - sum(parts.values())
+    print(f"  CPU split of {total_cpu:.2f} s (cProfile, process time):")
+    for name, v in parts.items():
+        print(f"    {name:58s} {v:6.2f} s {100 * v / total_cpu:5.1f} %")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", type=Path, default=Path("configs/paper.toml"))
@@ -101,6 +149,7 @@ def main() -> None:
     ap.add_argument("--depths", default=None, help="comma-separated mm (default: the config's)")
     ap.add_argument("--set", action="append", default=[], help="fem override key=value (SI)")
     ap.add_argument("--kernels-only", action="store_true", help="only the kernel timings")
+    ap.add_argument("--profile", action="store_true", help="CPU split of each sweep")
     args = ap.parse_args()
     cfg = load_config(args.config)
     if args.depths:
@@ -133,10 +182,20 @@ def main() -> None:
             if args.kernels_only:
                 break
             t0 = time.perf_counter()
+            prof, c0 = None, time.process_time()
+            if args.profile:
+                import cProfile
+
+                prof = cProfile.Profile(time.process_time)
+                prof.enable()
             rows = fem_stage.sweep(
                 cfg.magnets, cfg.fem, cfg.sweep, case, mesh,
                 out / "forces" / tag, out / "fields" / tag,
             )
+            if prof is not None:
+                prof.disable()
+                setup_cpu = cpu_of_setup(prof)
+                cpu_split(prof, setup_cpu, time.process_time() - c0)
             print(f"  setup {rows[0]['setup_seconds']:.1f} s, unknowns {rows[0]['unknowns']}")
             print(
                 "  depth_mm newton cg solve_s depth_s F_mN F_egg_mN M0_uNm M0_egg_uNm tip_mN dM_rel"

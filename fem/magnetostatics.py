@@ -151,10 +151,8 @@ def _cg(A, b, rtol, ml, maxiter):
 
 #: Newton steps at which the AMG hierarchy is rebuilt for the current Jacobian; later
 #: steps precondition with the last one built. One: with the warm start and the start
-#: patch, the first step's Jacobian is close to the later ones' (the default 0.38 mm
-#: sweep: 15 hierarchies instead of 30, 0.26 CPU s each, for 15 % more CG iterations,
-#: 15 % less solve time; the same Newton steps; docs/performance.md). The first depth,
-#: from φ = 0, took 54 CG iterations instead of 44.
+#: patch, step 1's Jacobian is close to the later ones' (0.38 mm sweep: 15 % more CG
+#: iterations, 15 % less solve time, the same Newton steps; docs/performance.md).
 _AMG_REBUILD_STEPS = 1
 
 #: Inexact Newton (Eisenstat-Walker): each step's CG stops at a relative residual of
@@ -202,17 +200,10 @@ def _line_search(slope, g0: float, floor: float = 0.0, max_steps: int = 30):
 
 
 def _spd_solve(J: sp.spmatrix, b: np.ndarray) -> np.ndarray:
-    """Direct solve of a symmetric positive definite sparse system (a patch's Jacobian).
-
-    SuperLU in its symmetric mode (minimum degree on A + Aᵀ, diagonal pivots): half the
-    time of ``spsolve``'s general-matrix defaults on the patches (27 against 55 ms on
-    4 400 nodes), the same solution to round-off."""
-    lu = splu(
-        J.tocsc(),
-        permc_spec="MMD_AT_PLUS_A",
-        diag_pivot_thresh=0.0,
-        options={"SymmetricMode": True},
-    )
+    """A patch's SPD system by SuperLU in symmetric mode (minimum degree on A + Aᵀ, diagonal
+    pivots): half the time of ``spsolve``'s defaults (27 vs 55 ms on 4 400 nodes)."""
+    lu = splu(J.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+              options={"SymmetricMode": True})
     return lu.solve(b)
 
 
