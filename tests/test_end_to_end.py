@@ -18,6 +18,7 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import pytest
+from repocopy import copy_tracked, make, prerequisites
 
 from pipeline.config import paths
 
@@ -27,36 +28,11 @@ CONFIG = "configs/smoke.toml"
 OUT = Path("results") / "smoke"
 
 
-def tracked_files():
-    out = subprocess.run(
-        ["git", "ls-files", "-z"], cwd=paths.ROOT, capture_output=True, check=True
-    ).stdout
-    return [Path(p) for p in out.decode().split("\0") if p]
-
-
-def make(repo, *args):
-    env = dict(os.environ, PYTHONPATH=str(repo))
-    venv = Path(sys.prefix)
-    return subprocess.run(
-        # As a user runs it: from the folder, no -C (which would add a short flag, "w").
-        ["make", f"VENV={venv}", "INSTALLED=", *args],
-        cwd=repo,
-        capture_output=True,
-        text=True,
-        env=env,
-    )
-
-
 @pytest.fixture(scope="module")
 def repo(tmp_path_factory):
     if shutil.which("git") is None or not (paths.ROOT / ".git").exists():
         pytest.skip("needs the git checkout to copy the tracked files")
-    dest = tmp_path_factory.mktemp("repo")
-    for rel in tracked_files():
-        src = paths.ROOT / rel
-        if src.is_file():
-            (dest / rel).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(src, dest / rel)
+    dest = copy_tracked(tmp_path_factory.mktemp("repo"))
     shutil.copy2(dest / "fem" / "data" / "bh_music_wire.csv", dest / "user_bh.csv")
     cfg = dest / CONFIG
     # smoke.toml extends paper.toml, which names the curve: state the user's one in [fem]
@@ -222,14 +198,6 @@ def test_a_code_edit_reruns_the_rules_that_import_it(repo, module, runs):
         assert steps == runs
 
 
-def _prerequisites(db, target_pattern):
-    for line in db.splitlines():
-        m = re.match(rf"^({target_pattern})(?: [^:]*)?\s*&?:(?!=)(.*)$", line)
-        if m:
-            return set(m.group(2).split())
-    raise AssertionError(f"no rule for {target_pattern}")
-
-
 STEP_MODULES = {
     # step: (modules its code path imports, the rule's target in make's database)
     "mesh": ("pipeline.stages.loads pipeline.stages.fem", r"meshes/smoke/%\.msh"),
@@ -284,7 +252,7 @@ def test_every_module_a_rule_imports_is_a_prerequisite(repo):
     db = make(repo, "-q", "-p", f"CONFIG={CONFIG}", "reproduce").stdout
     for step, (_, target) in STEP_MODULES.items():
         assert "pipeline/config/schema.py" in imported[step]
-        missing = sorted(imported[step] - _prerequisites(db, target))
+        missing = sorted(imported[step] - prerequisites(db, target))
         assert missing == [], f"{step}: rule misses {missing}"
 
 

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from repocopy import copy_tracked, make
 
 from pipeline.cli.main import main
 from pipeline.config import paths
@@ -389,18 +390,6 @@ FW = 'extends = "smoke.toml"\nname = "fw"\nremove = ["fem.vtu_depths_mm", "fig10
 FW_CONFIG = "configs/fw.toml"
 
 
-def _tracked():
-    out = subprocess.run(["git", "ls-files", "-z"], cwd=paths.ROOT, capture_output=True,
-                         check=True).stdout
-    return [Path(p) for p in out.decode().split("\0") if p]
-
-
-def make(repo, *args, env=None):
-    env = dict(os.environ, PYTHONPATH=str(repo), **(env or {}))
-    return subprocess.run(["make", f"VENV={Path(sys.prefix)}", "INSTALLED=", *args], cwd=repo,
-                          capture_output=True, text=True, env=env)
-
-
 def steps(proc) -> list[str]:
     import re
 
@@ -411,11 +400,7 @@ def steps(proc) -> list[str]:
 def repo(tmp_path_factory):
     if shutil.which("git") is None or shutil.which("flock") is None:
         pytest.skip("needs git and flock")
-    dest = tmp_path_factory.mktemp("faults-repo")
-    for rel in _tracked():
-        if (paths.ROOT / rel).is_file():
-            (dest / rel).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(paths.ROOT / rel, dest / rel)
+    dest = copy_tracked(tmp_path_factory.mktemp("faults-repo"))
     shutil.copy2(BH, dest / "user_bh.csv")
     (dest / FW_CONFIG).write_text(FW)
     proc = make(dest, f"CONFIG={FW_CONFIG}")

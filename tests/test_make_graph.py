@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import modulefinder
 import os
-import re
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from repocopy import copy_tracked, make, prerequisites
 
 from pipeline.config import paths
 
@@ -49,21 +49,11 @@ for mod in list(sys.modules.values()):
 """
 
 
-def _tracked(root: Path) -> list[Path]:
-    out = subprocess.run(["git", "ls-files", "-z"], cwd=root, capture_output=True,
-                         check=True).stdout
-    return [Path(p) for p in out.decode().split("\0") if p]
-
-
 @pytest.fixture(scope="module")
 def copy(tmp_path_factory):
     if shutil.which("git") is None or not (paths.ROOT / ".git").exists():
         pytest.skip("needs the git checkout to copy the tracked files")
-    dest = tmp_path_factory.mktemp("graph")
-    for rel in _tracked(paths.ROOT):
-        if (paths.ROOT / rel).is_file():
-            (dest / rel).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(paths.ROOT / rel, dest / rel)
+    dest = copy_tracked(tmp_path_factory.mktemp("graph"))
     env = dict(os.environ, PYTHONPATH=str(dest))
     for config in sorted({c for c, _, _ in STEPS.values()}):
         name = Path(config).stem
@@ -74,20 +64,9 @@ def copy(tmp_path_factory):
 
 
 def _database(root: Path, config: str) -> str:
-    proc = subprocess.run(["make", f"VENV={Path(sys.prefix)}", "INSTALLED=", "-q", "-p",
-                           f"CONFIG={config}", "reproduce"],
-                          cwd=root, capture_output=True, text=True,
-                          env=dict(os.environ, PYTHONPATH=str(root)))
+    proc = make(root, "-q", "-p", f"CONFIG={config}", "reproduce")
     assert "Rules" in proc.stdout, proc.stderr[-2000:]
     return proc.stdout
-
-
-def _prerequisites(db: str, target: str) -> set[str]:
-    for line in db.splitlines():
-        m = re.match(rf"^({target})(?: [^:]*)?\s*&?:(?!=)(.*)$", line)
-        if m:
-            return set(m.group(2).split())
-    raise AssertionError(f"no rule for {target}")
 
 
 def _closure(root: Path, modules: list[str]) -> set[str]:
@@ -112,7 +91,7 @@ def test_a_rule_lists_every_module_its_step_can_import(copy, step):
     imported = _startup(copy, config) | _closure(copy, modules)
     assert "pipeline/config/schema.py" in imported and modules[0].replace(".", "/") + ".py" \
         in imported
-    missing = sorted(imported - _prerequisites(_database(copy, config), target))
+    missing = sorted(imported - prerequisites(_database(copy, config), target))
     assert missing == [], f"{step}: rule misses {missing}"
 
 
