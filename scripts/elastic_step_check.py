@@ -22,8 +22,7 @@ K_T, K_A = 26.31e3, 9.07e3  # N/m², the gel FE's for the 0.38 mm needle (E_T 25
 STEPS_MM = (0.1, 0.25, 0.5, 1.0, 2.0, 5.0)
 
 
-def calibrated_force(axial: str, step_mm: float) -> float:
-    cfg = load_config("configs/paper_elastic.toml")
+def calibrated_force(cfg, axial: str, step_mm: float) -> float:
     case = cfg.cases[0]
     tissue = dataclasses.replace(cfg.tissue, stiffness=K_T, axial_stiffness=K_A)
     opts = dataclasses.replace(cfg.model, increment=step_mm * 1e-3, axial_tissue=axial)
@@ -31,10 +30,11 @@ def calibrated_force(axial: str, step_mm: float) -> float:
 
 
 def main() -> None:
+    cfg = load_config("configs/paper_elastic.toml")
     print("step_mm,P_shaft_term_mN,P_no_axial_term_mN")
     for s in STEPS_MM:
-        print(f"{s:g},{calibrated_force('bulk', s) * 1e3:.2f},"
-              f"{calibrated_force('none', s) * 1e3:.2f}")
+        print(f"{s:g},{calibrated_force(cfg, 'bulk', s) * 1e3:.2f},"
+              f"{calibrated_force(cfg, 'none', s) * 1e3:.2f}")
 
 
 if __name__ == "__main__":
