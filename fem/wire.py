@@ -51,7 +51,7 @@ import time
 
 import numpy as np
 from scipy.interpolate import CubicSpline
-from scipy.linalg import lu_factor, lu_solve
+from scipy.linalg.lapack import dgesv
 
 from fem.magnetostatics import NewtonError
 from fem.materials import needle_material
@@ -327,14 +327,23 @@ def solve_wire(state: WireState, depth: float, initial: np.ndarray | None = None
         )
         r = -F
         T = np.eye(2) + n_perp[:, None, None] * A[:, 1:, 1:]
-        Tinv = np.linalg.inv(T)
+        det = T[:, 0, 0] * T[:, 1, 1] - T[:, 0, 1] * T[:, 1, 0]  # the 2 × 2 blocks' inverses
+        Tinv = np.empty_like(T)  # in closed form
+        Tinv[:, 0, 0], Tinv[:, 1, 1] = T[:, 1, 1] / det, T[:, 0, 0] / det
+        Tinv[:, 0, 1], Tinv[:, 1, 0] = -T[:, 0, 1] / det, -T[:, 1, 0] / det
         b = n_perp[:, None] * A[:, 0, 1:]
         c = A[:, 1:, 0]
         bT = np.einsum("ka,kab->kb", b, Tinv)
         alpha = A[:, 0, 0] - np.einsum("ka,ka->k", bT, c)
         S = np.eye(N) - alpha[:, None] * D
         rhs = r[:, 0] - np.einsum("ka,ka->k", bT, r[:, 1:])
-        x1 = lu_solve(lu_factor(S, check_finite=False), rhs)
+        # one LU factorisation and solve (LAPACK dgesv: dgetrf + dgetrs, what lu_factor and
+        # lu_solve call, without their per-call checks)
+        _, _, x1, info = dgesv(S, rhs)
+        if info != 0:
+            raise WireNewtonError(
+                f"wire solver: singular Newton matrix at depth {depth * 1e3:g} mm "
+                f"(LAPACK dgesv info {info})")
         Dx = D @ x1
         x23 = np.einsum("kab,kb->ka", Tinv, r[:, 1:] + c * Dx[:, None])
         dM = np.concatenate([x1[:, None], x23], axis=1)

@@ -18,6 +18,7 @@ docs/needle-model.md for each reading and the discrete equations). SI units thro
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -26,7 +27,7 @@ import numpy as np
 from scipy.linalg.lapack import dgesv as _dgesv
 
 from needle.params import ModelOptions, Tissue
-from needle.ritz import Shape, load_vectors, point_vector, polyline_load
+from needle.ritz import Shape, load_vectors, point_vector, polyline_operator
 
 __all__ = ["Actuation", "InsertionResult", "section", "simulate"]
 
@@ -195,6 +196,28 @@ def depth_grid(depth: float, increment: float) -> np.ndarray:
     return depth * np.arange(1, n + 1) / n
 
 
+#: Largest number of increments whose tunnel operators are kept between insertions (their
+#: memory grows as the square: 300 increments of 16 elements hold about 12 MB).
+_CACHED_INCREMENTS = 300
+
+
+@functools.lru_cache(maxsize=4)
+def _tunnel_operators(depth: float, increment: float, n: int) -> tuple[np.ndarray, ...]:
+    """Per increment i, the operator G_i of :func:`needle.ritz.polyline_operator` for the
+    tunnel through the tip positions at 0, l_1..l_i (its vertices' x are the depth grid's,
+    the same in every insertion with these settings): the tissue's load on the needle is
+    then K_T·G_i·y. Kept, because calibrations and studies rerun the same grid."""
+    depths = depth_grid(depth, increment)
+    xs = np.concatenate(([0.0], depths))
+    return tuple(polyline_operator(l, n, xs[:i + 2]) for i, l in enumerate(depths))
+
+
+def _tunnel_operator(depth: float, increment: float, n: int, depths: np.ndarray, i: int):
+    if depths.size <= _CACHED_INCREMENTS:
+        return _tunnel_operators(depth, increment, n)[i]
+    return polyline_operator(float(depths[i]), n, np.concatenate(([0.0], depths[:i + 1])))
+
+
 def simulate(diameter: float, insertion_force: float, tissue: Tissue, options: ModelOptions,
              actuation: Actuation | None = None, bevel_sign: int | None = None,
              depth: float | None = None, record: Sequence[float] = ()) -> InsertionResult:
@@ -268,7 +291,7 @@ def simulate(diameter: float, insertion_force: float, tissue: Tissue, options: M
         if tunnel_ref:  # continuous polyline: tip positions, then the rest line to l
             tun_x[i + 1] = l
             tun_y[i + 1] = v0 + rest_t * dl
-            b = polyline_load(l, n, kt, tun_x[:i + 2], tun_y[:i + 2])
+            b = kt * (_tunnel_operator(depth, options.increment, n, depths, i) @ tun_y[:i + 2])
             if bend_ref is not None:
                 b = b + load_vectors(l, n, ei, bend_ref, 0.0, None)
         else:

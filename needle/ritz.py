@@ -26,6 +26,7 @@ __all__ = [
     "load_vectors",
     "point_vector",
     "polyline_load",
+    "polyline_operator",
 ]
 
 _GX, _GW = np.polynomial.legendre.leggauss(4)  # exact to degree 7
@@ -195,17 +196,30 @@ def _merged_gauss(length: float, n: int, breaks: np.ndarray, gx: np.ndarray, gw:
 _G3X, _G3W = np.polynomial.legendre.leggauss(3)  # exact to degree 5: cubic × linear
 
 
+def polyline_operator(length: float, n: int, xs: np.ndarray) -> np.ndarray:
+    """G (2n, m) with ∫ N_j r dx = (G @ ys)_j for the continuous polyline r through
+    (xs, ys) covering [0, length]: the integral is linear in the vertex heights ys, and G
+    depends on the geometry (length, n, xs) alone. Exact (Gauss on merged breakpoints)."""
+    xs = np.asarray(xs, float)
+    x, w = _merged_gauss(length, n, xs, _G3X, _G3W)
+    idx, vals = _basis_at(x, length, n, 0)
+    # r(x) = (1 − t)·y_a + t·y_{a+1} on the polyline segment a holding x
+    a = np.clip(np.searchsorted(xs, x, side="right") - 1, 0, xs.size - 2)
+    t = (x - xs[a]) / (xs[a + 1] - xs[a])
+    wv = w[:, None] * vals
+    g = np.zeros((2 * n + 2, xs.size))
+    rows = (idx + 2).ravel()
+    np.add.at(g, (rows, np.repeat(a, 4)), (wv * (1.0 - t)[:, None]).ravel())
+    np.add.at(g, (rows, np.repeat(a + 1, 4)), (wv * t[:, None]).ravel())
+    return g[2:]
+
+
 def polyline_load(length: float, n: int, k: float, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
     """b_j = ∫ k N_j r dx for a continuous polyline r through (xs, ys) covering [0, length].
 
-    k : N/m²; xs, ys : (m,) m. Returns (2n,) N. Exact (Gauss on merged breakpoints).
+    k : N/m²; xs, ys : (m,) m. Returns (2n,) N: k·G·ys with G of :func:`polyline_operator`.
     """
-    x, w = _merged_gauss(length, n, xs, _G3X, _G3W)
-    idx, vals = _basis_at(x, length, n, 0)
-    r = np.interp(x, xs, ys)
-    b = np.bincount((idx + 2).ravel(), weights=(k * (w * r)[:, None] * vals).ravel(),
-                    minlength=2 * n + 2)
-    return b[2:]
+    return k * (polyline_operator(length, n, xs) @ np.asarray(ys, float))
 
 
 def load_vectors(length: float, n: int, ei: float, bend_ref: Shape | None, k: float,

@@ -158,3 +158,33 @@ def test_condensed_substep1_equals_the_kkt_system(k_ax):
     assert adv2 == pytest.approx(adv, rel=1e-6)
     # the reaction (P_tip, Q) is normal to the cut direction (1, tanθ)
     assert p2 == pytest.approx(-q2 * tan_t, rel=1e-9)
+
+
+def test_the_tunnel_load_is_the_integral_of_the_polyline():
+    """polyline_load = ∫ k N_j r dx for a kinked polyline r, against a midpoint rule on
+    2·10⁵ cells (an independent quadrature; its error is O(h²) ≈ 1e-10 here)."""
+    from needle.ritz import polyline_load
+
+    length, n, k = 0.1, 7, 2.5e4
+    xs = np.array([0.0, 0.013, 0.02, 0.047, 0.081, length])
+    ys = np.array([0.0, -1e-3, 2e-3, 0.5e-3, -4e-3, 3e-3])
+    edges = np.linspace(0.0, length, 200_001)
+    x = 0.5 * (edges[1:] + edges[:-1])
+    rows = point_vector(length, n, x)  # (m, 2n): the free basis functions at x
+    ref = k * rows.T @ (np.interp(x, xs, ys) * np.diff(edges))
+    np.testing.assert_allclose(polyline_load(length, n, k, xs, ys), ref, rtol=1e-8,
+                               atol=1e-10 * np.abs(ref).max())
+
+
+def test_kept_tunnel_operators_give_the_insertion_computed_afresh(monkeypatch):
+    """The tunnel operators kept between insertions (the depth grid's) give the same
+    insertion as operators computed afresh at every increment."""
+    import needle.insertion as ins
+
+    tis = dataclasses.replace(OFF, stiffness=4.83e3)
+    opts = _opts(increment=5e-3, tissue_reference="tunnel")
+    kept = simulate(D, 10e-3, tis, opts)
+    monkeypatch.setattr(ins, "_CACHED_INCREMENTS", 0)
+    fresh = simulate(D, 10e-3, tis, opts)
+    np.testing.assert_allclose(kept.tip_deflection, fresh.tip_deflection, rtol=1e-12)
+    assert abs(kept.tip_deflection[-1]) > 1e-3

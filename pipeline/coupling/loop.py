@@ -151,11 +151,15 @@ def _contact(magnets, lines: Sequence[np.ndarray], diameter: float) -> str | Non
 
 
 def _densify(line: np.ndarray, diameter: float) -> np.ndarray:
+    """The polyline's vertices with points added along each segment at most ``diameter``
+    apart (segment i: its start plus j/n_i of it, j = 0..n_i − 1), and the last vertex."""
     seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
     n = np.maximum(1, np.ceil(seg / diameter).astype(int))
-    parts = [line[i] + np.outer(np.arange(n[i]) / n[i], line[i + 1] - line[i])
-             for i in range(len(seg))]
-    return np.vstack(parts + [line[-1:]])
+    i = np.repeat(np.arange(seg.size), n)  # the segment of every point
+    j = np.arange(i.size) - np.repeat(np.cumsum(n) - n, n)  # its index within the segment
+    frac = j / n[i]
+    pts = line[i] + frac[:, None] * (line[i + 1] - line[i])
+    return np.vstack([pts, line[-1:]])
 
 
 # -------------------------------------------------------------------- loop ---
