@@ -268,3 +268,36 @@ def test_loads_the_fits_refuse_end_the_variant_as_refused(monkeypatch):
     monkeypatch.setattr(coupling, "loads_actuation", refuse)
     res = coupling.run_coupled(cfg, Fixed())[0]
     assert res.status == "refused" and "X1_mm" in res.reason and res.tip_deflection is None
+
+
+def test_calibrated_parameters_put_the_passive_needle_on_the_experiment(tmp_path):
+    """[coupling] parameters = "calibrated": every variant runs with the passive
+    calibration's P and beta, which coupled.json records; the passive tip the loop starts
+    from is then the passive experiment."""
+    cfg = _cfg(parameters="calibrated")
+    cfg = dataclasses.replace(cfg, cases=(dataclasses.replace(cfg.cases[0], passive_exp=0.030),))
+    variants = coupling_outputs.write_coupled_outputs(cfg, tmp_path, Fixed())
+    doc = json.loads((tmp_path / "coupled.json").read_text())["parameters"]
+    assert doc["source"] == "calibrated"
+    assert doc["insertion_force_mN"][0] != pytest.approx(cfg.cases[0].insertion_force * 1e3)
+    for mode in ("point_loads", "distributed"):
+        assert variants[mode][0].passive.bevel_tip == pytest.approx(0.030, rel=1e-4)
+    same, own = coupling_outputs.coupled_parameters(_cfg())
+    assert same == _cfg() and own["source"] == "config"
+
+
+def test_calibrated_parameters_need_every_passive_experiment():
+    raw = load_toml(paths.ROOT / "configs" / "paper_coupled.toml")
+    raw.setdefault("coupling", {})["parameters"] = "calibrated"
+    del raw["cases"][1]["passive_exp_mm"]
+    with pytest.raises(ConfigError, match=r"cases\[1\]\.passive_exp_mm: required by"):
+        build_config(raw)
+
+
+def test_the_elastic_coupled_config_runs_the_elastic_configs_gel():
+    """configs/paper_elastic_coupled.toml extends the coupled config; its gel and shaft must
+    be paper_elastic.toml's, and its P and beta are calibrated (the paper's are its gel's)."""
+    own = load_config(paths.ROOT / "configs" / "paper_elastic_coupled.toml")
+    ref = load_config(paths.ROOT / "configs" / "paper_elastic.toml")
+    assert own.tissue == ref.tissue and own.model == ref.model
+    assert own.coupling.mode == "self_consistent" and own.coupling.parameters == "calibrated"

@@ -17,7 +17,7 @@ from fem.results import DepthResult
 from pipeline.config import paths
 from pipeline.config.conventions import significant
 from pipeline.coupling.loop import run_coupled
-from pipeline.coupling.outputs import bevel_mm
+from pipeline.coupling.outputs import bevel_mm, coupled_parameters
 from pipeline.coupling.solvers import fe_solver, solve_all
 from pipeline.loads.actuation import loads_actuation
 from pipeline.model.foundation import case_tissue
@@ -40,11 +40,12 @@ def fe_check(cfg, out: Path, progress=None) -> dict:
     """
     from pipeline.config.io import write_json
 
+    cfg, parameters = coupled_parameters(cfg)
     mode = cfg.loads.mode
     results = run_coupled(cfg, loads_mode=mode, progress=progress)
     fe = fe_solver(tuple(cfg.magnets), cfg.fem)
     doc = {"variant": f"self_consistent+{mode}", "solver": getattr(cfg.fem, "solver", "fe"),
-           "diameters": {}}
+           "parameters": parameters, "diameters": {}}
     for case, r in zip(cfg.cases, results, strict=True):
         entry = {"status": r.status, "shapes_from_iteration": r.iterations}
         if r.loads:

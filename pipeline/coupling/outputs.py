@@ -19,6 +19,7 @@ from pipeline.config.conventions import error_pct, significant
 from pipeline.coupling.loop import CoupledResult, run_coupled
 from pipeline.coupling.solvers import Solver, arc_loads, default_solver
 from pipeline.loads.actuation import loads_actuation
+from pipeline.model.calibration import calibrate_config, calibrated_config
 from pipeline.model.foundation import case_tissue
 from pipeline.model.table1 import TABLE1_COLUMNS, table1_row
 
@@ -28,6 +29,7 @@ __all__ = [
     "VARIANTS",
     "bevel_mm",
     "comparison_rows",
+    "coupled_parameters",
     "coupling_rows",
     "run_variants",
     "summary",
@@ -51,6 +53,20 @@ VARIANTS = (
     ("self_consistent+point_loads", "self_consistent", "point_loads"),
     ("self_consistent+distributed", "self_consistent", "distributed"),
 )
+
+
+def coupled_parameters(cfg) -> tuple:
+    """The config the coupled runs use, and where its P and β came from (for coupled.json).
+
+    With ``[coupling] parameters = "calibrated"`` P per case and β are first calibrated on
+    the passive experiments (:func:`pipeline.model.calibration.calibrate_config`), so every
+    variant runs on the same calibrated needle; with "config" the config is returned as is.
+    """
+    if cfg.coupling.parameters == "calibrated":
+        cfg = calibrated_config(cfg, calibrate_config(cfg))
+    return cfg, {"source": cfg.coupling.parameters,
+                 "insertion_force_mN": [c.insertion_force * 1e3 for c in cfg.cases],
+                 "cut_angle": cfg.model.cut_angle, "cut_angle_unit": cfg.model.cut_angle_unit}
 
 
 def _measured_arc(cfg, solver: Solver, case) -> needle.InsertionResult | None:
@@ -145,13 +161,15 @@ def write_coupled_outputs(cfg, out_dir: Path, solver: Solver | None = None,
     figures/coupling_iterations.png, figures/coupled_shapes.png in ``out_dir``.
 
     table1.csv and coupling.csv are the config's own variant (self-consistent with
-    ``[loads] mode``); comparison.csv has all three of :data:`VARIANTS`. Everything is
-    computed before anything is written. Returns the variants' results.
+    ``[loads] mode``); comparison.csv has all three of :data:`VARIANTS`, all with the P and
+    β of :func:`coupled_parameters`. Everything is computed before anything is written.
+    Returns the variants' results.
     """
     from pipeline.config.io import write_csv, write_json
     from pipeline.plot.coupling import plot_iterations, plot_shapes
 
     out_dir = Path(out_dir)
+    cfg, parameters = coupled_parameters(cfg)
     variants = run_variants(cfg, solver, progress)
     own = variants[cfg.loads.mode]
     table = table1_rows(cfg, own)
@@ -159,6 +177,7 @@ def write_coupled_outputs(cfg, out_dir: Path, solver: Solver | None = None,
     comp = comparison_rows(cfg, variants)
     doc = significant({"config_variant": f"self_consistent+{cfg.loads.mode}",
                         "tolerance_mm": cfg.coupling.tolerance * 1e3,
+                        "parameters": parameters,
                         "runs": summary(cfg, variants)})
     write_csv(out_dir / "table1.csv", TABLE1_COLUMNS, table)
     write_csv(out_dir / "coupling.csv", COUPLING_COLUMNS, hist)

@@ -17,6 +17,7 @@ import needle
 from pipeline.config import paths
 from pipeline.config.io import write_csv, write_json
 from pipeline.loads.forces import read_distributed
+from pipeline.model.calibration import calibrate_config
 from pipeline.model.foundation import case_tissue, prefetch
 from pipeline.model.table1 import TABLE1_COLUMNS, table1_row
 from pipeline.plot.model import plot_fig5, plot_fig9, plot_fig10
@@ -144,16 +145,8 @@ def write_model_outputs(
     warnings = _check_validity(runs)
     table = _table_rows(runs, options)
 
-    have_exp = [c for c in cfg.cases if c.passive_exp is not None]
-    calib = None
-    if len(have_exp) == len(cfg.cases):
-        calib = needle.calibrate(
-            [c.diameter for c in cfg.cases],
-            [c.passive_exp for c in cfg.cases],
-            paper_forces,
-            [case_tissue(cfg.tissue, options, c.diameter) for c in cfg.cases],
-            options,
-        )
+    calib = calibrate_config(cfg, options)
+    if calib is not None:
         opts_c = dataclasses.replace(options, cut_angle=calib.cut_angle)
         runs_c = _runs(cfg, opts_c, list(calib.forces), fits)
         warnings += _check_validity(runs_c, " (calibrated)")
