@@ -427,6 +427,33 @@ def test_docs_blocks_are_rewritten_from_the_results_and_drift_is_caught(tmp_path
     assert any("differs" in s for s in update_docs([doc], tmp_path, check=True))
 
 
+def test_study_blocks_pivot_morris_and_name_snapped_percentiles(tmp_path):
+    """The morris block has one row per input, (mu*, sigma) per diameter, the inputs by
+    their mean mu* (largest first); the bands block says "snapped" for a percentile among
+    needles that reached the magnet (-inf in active_bands.csv)."""
+    study = tmp_path / "results" / "studies" / "s"
+    study.mkdir(parents=True)
+    (study / "study.json").write_text(json.dumps({"samples": 40, "method": "morris"}))
+    (study / "morris.csv").write_text(
+        "input,diameter_mm,mu_star_mm,sigma_mm,mu_mm,mu_star_conf_mm\n"
+        "nu_T,0.38,0.99,0.17,0.1,0.2\noffset_mm,0.38,12.3,2.04,-12,1\n"
+        "nu_T,0.51,0.96,0.16,0.1,0.2\noffset_mm,0.51,11.9,2.0,-11,1\n")
+    (study / "active_bands.csv").write_text(
+        "diameter_mm,p05_mm,p50_mm,p95_mm,prob_magnet_side,active_exp_mm,exp_inside_band,"
+        "prob_snapped,frac_not_converged,frac_refused\n"
+        "0.38,-inf,12.25,30.5,0.4,27.5,True,0.1,0.02,0.01\n")
+    doc = tmp_path / "r.md"
+    doc.write_text("<!-- generated: morris results/studies/s -->\n<!-- end generated -->\n"
+                   "<!-- generated: bands results/studies/s -->\n<!-- end generated -->\n")
+    update_docs([doc], tmp_path)
+    lines = doc.read_text().splitlines()
+    rows = [ln for ln in lines if ln.startswith("| `")]
+    assert rows == ["| `offset_mm` | 12.30 / 2.04 | 11.90 / 2.00 |",
+                    "| `nu_T` | 0.99 / 0.17 | 0.96 / 0.16 |"]
+    band = next(ln for ln in lines if ln.startswith("| 0.38 |"))
+    assert band.startswith("| 0.38 | snapped | 12.2 | 30.5 | 0.40 | 0.10 |"), band
+
+
 def test_docs_markers_must_be_complete_and_known():
     with pytest.raises(ValueError, match="unknown table"):
         find_blocks("<!-- generated: tabel1 results -->\nx\n<!-- end generated -->\n")

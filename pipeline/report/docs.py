@@ -7,12 +7,14 @@ A generated block in a Markdown file is delimited by two comments::
     <!-- end generated -->
 
 The first word names the table (:data:`BLOCKS`), the second the results folder (relative to
-the repository root) it is read from, through the same reader as the reports
-(:func:`pipeline.report.collect.collect_run`). :func:`update_docs` rewrites every block whose
-folder holds a finished run and leaves the others as they are; with ``check=True`` it
-writes nothing and returns the blocks that differ from what it would write, which is what
-``tests/test_report.py`` asserts is empty: after any change of a result (a new default
-magnet placement, say) and ``make``, the docs fail the tests until ``make docs`` has run.
+the repository root) it is read from, through the same readers as the reports
+(:func:`pipeline.report.collect.collect_run`; a study's ``morris.csv`` and
+``active_bands.csv`` through :func:`pipeline.report.collect.collect_study`).
+:func:`update_docs` rewrites every block whose folder holds a finished run and leaves the
+others as they are; with ``check=True`` it writes nothing and returns the blocks that
+differ from what it would write, which is what ``tests/test_report.py`` asserts is empty:
+after any change of a result (a new default magnet placement, say) and ``make``, the docs
+fail the tests until ``make docs`` has run.
 """
 
 from __future__ import annotations
@@ -21,17 +23,42 @@ import re
 from pathlib import Path
 from typing import Any
 
-from pipeline.report.collect import collect_run
+from pipeline.report.collect import collect_run, collect_study
 from pipeline.report.render import env, write_text
 
 __all__ = ["BLOCKS", "find_blocks", "render_block", "update_docs", "update_text"]
 
-#: Generated tables: name → (template, files the folder must hold).
+
+def _morris(folder: Path) -> dict[str, Any]:
+    """The study's report with morris.csv pivoted: one row per input, (μ*, σ) per diameter,
+    the inputs by their mean μ* over the diameters, largest first."""
+    doc = collect_study(folder)
+    t = next(t for t in doc["tables"] if t["file"] == "morris.csv")
+    col = {c: i for i, c in enumerate(t["columns"])}
+    diameters, cells = [], {}
+    for r in t["rows"]:
+        d, name = r[col["diameter_mm"]]["raw"], r[col["input"]]["raw"]
+        if d not in diameters:
+            diameters.append(d)
+        cells.setdefault(name, {})[d] = (r[col["mu_star_mm"]], r[col["sigma_mm"]])
+
+    def mean_mu(name):
+        return sum(c[0]["value"] for c in cells[name].values()) / len(cells[name])
+    order = sorted(cells, key=mean_mu, reverse=True)
+    doc["morris"] = {"diameters": diameters,
+                     "rows": [(n, [cells[n].get(d) for d in diameters]) for n in order]}
+    return doc
+
+
+#: Generated tables: name → (template, files the folder must hold, reader of the folder).
 BLOCKS = {
-    "table1": ("docs_table1.md.j2", ("provenance.json", "table1.csv")),
-    "coupled": ("docs_coupled.md.j2", ("provenance.json", "comparison.csv")),
-    "checks": ("docs_checks.md.j2", ("provenance.json",)),
+    "table1": ("docs_table1.md.j2", ("provenance.json", "table1.csv"), collect_run),
+    "coupled": ("docs_coupled.md.j2", ("provenance.json", "comparison.csv"), collect_run),
+    "checks": ("docs_checks.md.j2", ("provenance.json",), collect_run),
+    "morris": ("docs_morris.md.j2", ("study.json", "morris.csv"), _morris),
+    "bands": ("docs_bands.md.j2", ("study.json", "active_bands.csv"), collect_study),
 }
+
 
 _BLOCK = re.compile(
     r"^(?P<open><!-- generated: (?P<name>[\w-]+) (?P<folder>[^\s>]+) -->\n)"
@@ -57,10 +84,10 @@ def find_blocks(text: str) -> list[re.Match]:
 
 def render_block(name: str, folder: Path, label: str) -> str | None:
     """The body of a block from ``folder``; None when the folder has no finished run."""
-    template, needs = BLOCKS[name]
+    template, needs, reader = BLOCKS[name]
     if not all((Path(folder) / f).is_file() for f in needs):
         return None
-    doc: dict[str, Any] = collect_run(folder)
+    doc: dict[str, Any] = reader(folder)
     body = env("md").get_template(template).render(doc=doc, folder=label)
     return body.rstrip("\n") + "\n"
 
