@@ -427,7 +427,7 @@ def test_docs_blocks_are_rewritten_from_the_results_and_drift_is_caught(tmp_path
     assert any("differs" in s for s in update_docs([doc], tmp_path, check=True))
 
 
-def test_study_blocks_pivot_morris_and_name_snapped_percentiles(tmp_path):
+def test_study_blocks_pivot_their_tables_and_name_snapped_percentiles(tmp_path):
     """The morris block has one row per input, (mu*, sigma) per diameter, the inputs by
     their mean mu* (largest first); the bands block says "snapped" for a percentile among
     needles that reached the magnet (-inf in active_bands.csv)."""
@@ -452,6 +452,22 @@ def test_study_blocks_pivot_morris_and_name_snapped_percentiles(tmp_path):
                     "| `nu_T` | 0.99 / 0.17 | 0.96 / 0.16 |"]
     band = next(ln for ln in lines if ln.startswith("| 0.38 |"))
     assert band.startswith("| 0.38 | snapped | 12.2 | 30.5 | 0.40 | 0.10 |"), band
+    (study / "convergence.csv").write_text(
+        "diameter_mm,n_samples,p05_mm,p50_mm,p95_mm,band_width_mm,prob_magnet_side,"
+        "prob_snapped\n0.38,25,-inf,-inf,35.1,inf,0.6,0.6\n0.38,50,-inf,32.9,35.5,inf,0.1,0.12\n")
+    (study / "measure_next.csv").write_text(
+        "input,diameter_mm,S1,S1_conf,band_width_mm,band_width_if_known_mm,"
+        "band_reduction_pct,S1_side,prob_magnet_side_if_known_min,"
+        "prob_magnet_side_if_known_max\n"
+        "chi0,0.38,0.01,0.1,inf,inf,,0.004,0.02,0.2\nnu_T,0.38,0.49,0.1,inf,inf,,0.45,0,0.65\n")
+    doc.write_text("<!-- generated: convergence results/studies/s -->\n<!-- end generated -->\n"
+                   "<!-- generated: measure results/studies/s -->\n<!-- end generated -->\n")
+    update_docs([doc], tmp_path)
+    lines = doc.read_text().splitlines()
+    assert ("| 0.38 mm: p50 / p95 / P(snapped) | snapped / 35.1 / 0.60 | 32.9 / 35.5 / 0.12 |"
+            in lines)
+    rows = [ln for ln in lines if ln.startswith("| `")]
+    assert rows == ["| `nu_T` | 0.45 | 0.49 | 0.00–0.65 |", "| `chi0` | 0.00 | 0.01 | 0.02–0.20 |"]
 
 
 def test_docs_markers_must_be_complete_and_known():

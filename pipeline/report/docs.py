@@ -29,25 +29,48 @@ from pipeline.report.render import env, write_text
 __all__ = ["BLOCKS", "find_blocks", "render_block", "update_docs", "update_text"]
 
 
-def _morris(folder: Path) -> dict[str, Any]:
-    """The study's report with morris.csv pivoted: one row per input, (μ*, σ) per diameter,
-    the inputs by their mean μ* over the diameters, largest first."""
+def _pivot(folder: Path, fname: str, row: str, col: str, fields: tuple[str, ...],
+           rank: bool = False) -> dict[str, Any]:
+    """The study's report with ``fname`` pivoted: one row per value of ``row``, one column
+    per value of ``col`` (in file order), each cell the ``fields`` of that pair (None where
+    the file has no such pair); with ``rank`` the rows by the mean of their first field
+    over the columns, largest first."""
     doc = collect_study(folder)
-    t = next(t for t in doc["tables"] if t["file"] == "morris.csv")
-    col = {c: i for i, c in enumerate(t["columns"])}
-    diameters, cells = [], {}
+    t = next(t for t in doc["tables"] if t["file"] == fname)
+    at = {c: i for i, c in enumerate(t["columns"])}
+    cols, cells = [], {}
     for r in t["rows"]:
-        d, name = r[col["diameter_mm"]]["raw"], r[col["input"]]["raw"]
-        if d not in diameters:
-            diameters.append(d)
-        cells.setdefault(name, {})[d] = (r[col["mu_star_mm"]], r[col["sigma_mm"]])
+        key, c = r[at[row]]["raw"], r[at[col]]["raw"]
+        if c not in cols:
+            cols.append(c)
+        cells.setdefault(key, {})[c] = tuple(r[at[f]] for f in fields)
 
-    def mean_mu(name):
-        return sum(c[0]["value"] for c in cells[name].values()) / len(cells[name])
-    order = sorted(cells, key=mean_mu, reverse=True)
-    doc["morris"] = {"diameters": diameters,
-                     "rows": [(n, [cells[n].get(d) for d in diameters]) for n in order]}
+    def mean_first(key):
+        return sum(v[0]["value"] for v in cells[key].values()) / len(cells[key])
+    order = sorted(cells, key=mean_first, reverse=True) if rank else list(cells)
+    doc["pivot"] = {"columns": cols,
+                    "rows": [(k, [cells[k].get(c) for c in cols]) for k in order]}
     return doc
+
+
+def _morris(folder: Path) -> dict[str, Any]:
+    """morris.csv: (μ*, σ) per input and diameter, the inputs by their mean μ*."""
+    return _pivot(folder, "morris.csv", "input", "diameter_mm", ("mu_star_mm", "sigma_mm"),
+                  rank=True)
+
+
+def _convergence(folder: Path) -> dict[str, Any]:
+    """convergence.csv: (p50, p95, P(snapped)) per diameter and number of samples."""
+    return _pivot(folder, "convergence.csv", "diameter_mm", "n_samples",
+                  ("p50_mm", "p95_mm", "prob_snapped"))
+
+
+def _measure(folder: Path) -> dict[str, Any]:
+    """measure_next.csv: the side's S1, the tip's S1 and P(magnet side) if known, per input
+    and diameter, the inputs by their mean side S1."""
+    return _pivot(folder, "measure_next.csv", "input", "diameter_mm",
+                  ("S1_side", "S1", "prob_magnet_side_if_known_min",
+                   "prob_magnet_side_if_known_max"), rank=True)
 
 
 #: Generated tables: name → (template, files the folder must hold, reader of the folder).
@@ -57,6 +80,8 @@ BLOCKS = {
     "checks": ("docs_checks.md.j2", ("provenance.json",), collect_run),
     "morris": ("docs_morris.md.j2", ("study.json", "morris.csv"), _morris),
     "bands": ("docs_bands.md.j2", ("study.json", "active_bands.csv"), collect_study),
+    "convergence": ("docs_convergence.md.j2", ("study.json", "convergence.csv"), _convergence),
+    "measure": ("docs_measure.md.j2", ("study.json", "measure_next.csv"), _measure),
 }
 
 
