@@ -469,3 +469,17 @@ def test_wire_model_agrees_with_the_fe_fits_at_the_config_values(tmp_path):
     b = MODELS["wire"].evaluate(wire, {**x, "magnet_x_mm": lo[0] * 1e3, "offset_mm": lo[1] * 1e3,
                                        "Js_T": 2.0, "chi0": 100.0})["tip_d0.64_mm"]
     assert abs(a) > 5 and b == pytest.approx(a, rel=0.03)
+
+
+def test_a_study_model_may_take_the_loads_in_another_mode(tmp_path):
+    """model.loads: the config's [loads] mode by default, or another one, which the
+    evaluation runs with and the cache key sees; anything else is a one-line error."""
+    from pipeline.studies.models import MODELS
+
+    own = MODELS["wire"].setup({"config": "configs/paper.toml"}, paths.ROOT, {})
+    dist = MODELS["wire"].setup({"config": "configs/paper.toml", "loads": "distributed"},
+                                paths.ROOT, {})
+    assert own["cfg"].loads.mode == "point_loads" and dist["cfg"].loads.mode == "distributed"
+    assert own["fingerprint"]["config"] != dist["fingerprint"]["config"]
+    with pytest.raises(ValueError, match=r"^model.loads = 'fits': must be config, "):
+        MODELS["wire"].setup({"config": "configs/paper.toml", "loads": "fits"}, paths.ROOT, {})

@@ -41,6 +41,11 @@ def _config_setup(settings: dict, root: Path, bounds: dict | None = None) -> dic
     from pipeline.config.schema import load_config, resolved
 
     cfg = load_config(paths.user_file(settings["config"], root))
+    loads = settings.get("loads", "config")  # the config's [loads] mode, or another
+    if loads not in ("config", "point_loads", "distributed"):
+        raise ValueError(f"model.loads = {loads!r}: must be config, point_loads or distributed")
+    if loads != "config":  # before the fingerprint: the cache key sees it
+        cfg = dataclasses.replace(cfg, loads=dataclasses.replace(cfg.loads, mode=loads))
     if any(c.passive_exp is None for c in cfg.cases):
         raise ValueError(f"model.config = {settings['config']!r}: every case needs "
                          "passive_exp_mm (P is recalibrated on it)")
@@ -107,8 +112,7 @@ def active_tips(cfg, tissue, opts, loads) -> dict[str, float]:
     for case, act in zip(cfg.cases, loads, strict=True):
         d_mm = case.diameter * 1e3
         tis = case_tissue(tissue, opts, case.diameter)
-        P = needle.force_for(case.diameter, case.passive_exp, tis, opts,
-                             guess=case.insertion_force)
+        P = needle.force_for(case.diameter, case.passive_exp, tis, opts, guess=case.insertion_force)
         res = needle.simulate(case.diameter, P, tis, opts, actuation=act)
         out[tip_name(d_mm)] = res.bevel_tip * 1e3
         out[f"P_{paths.diameter_tag(case.diameter)}_mN"] = P * 1e3
@@ -170,7 +174,6 @@ _WIRE_INPUTS = {
 }
 
 
-
 def _plane_setup(settings: dict, root: Path, bounds: dict, reach: Callable,
                  keep_out: bool = False) -> dict:
     """The base config, the wire solver's settings and the magnets' field tabulated in the
@@ -194,8 +197,7 @@ def _plane_setup(settings: dict, root: Path, bounds: dict, reach: Callable,
     y_range = (points[:, 1].min() - max(dy), points[:, 1].max() - min(dy))
     footprint = (x0, float(hi[0]), y0, float(hi[1])) if keep_out else None
     source = magnet_source(tuple(cfg.magnets), tuple(fem.source_cells))
-    ctx.update(fem=fem,
-               plane=PlaneField.build(source, x_range, y_range, keep_out=footprint))
+    ctx.update(fem=fem, plane=PlaneField.build(source, x_range, y_range, keep_out=footprint))
     ctx["fingerprint"] = {**ctx["fingerprint"], "solver": "wire",
                           "plane": [list(x_range), list(y_range), PLANE_SPACING, footprint]}
     return ctx
@@ -206,10 +208,8 @@ def _measured_arcs(cfg):
     import numpy as np
 
     from pipeline.loads.geometry import case_needle
-
     s = np.linspace(0, cfg.sweep.arc_length, 301)
-    return np.concatenate([case_needle(cfg.sweep, c).points(s)
-                           for c in cfg.cases])
+    return np.concatenate([case_needle(cfg.sweep, c).points(s) for c in cfg.cases])
 
 
 def _wire_setup(settings: dict, root: Path, bounds: dict | None = None) -> dict:
@@ -262,7 +262,7 @@ def _wire_evaluate(ctx: dict, x: dict) -> dict[str, float]:
 WIRE = Model(
     name="wire",
     inputs=_WIRE_INPUTS,
-    settings={"config": "configs/paper.toml"},
+    settings={"config": "configs/paper.toml", "loads": "config"},
     setup=_wire_setup,
     evaluate=_wire_evaluate,
     targets=_needle_targets,
@@ -339,7 +339,7 @@ def _coupled_run(ctx: dict, x: dict) -> dict[str, Any]:
 COUPLED = Model(
     name="coupled",
     inputs=_WIRE_INPUTS,
-    settings={"config": "configs/paper_coupled.toml"},
+    settings={"config": "configs/paper_coupled.toml", "loads": "config"},
     setup=_coupled_setup,
     evaluate=_coupled_evaluate,
     targets=_needle_targets,
