@@ -212,12 +212,6 @@ def _tunnel_operators(depth: float, increment: float, n: int) -> tuple[np.ndarra
     return tuple(polyline_operator(l, n, xs[:i + 2]) for i, l in enumerate(depths))
 
 
-def _tunnel_operator(depth: float, increment: float, n: int, depths: np.ndarray, i: int):
-    if depths.size <= _CACHED_INCREMENTS:
-        return _tunnel_operators(depth, increment, n)[i]
-    return polyline_operator(float(depths[i]), n, np.concatenate(([0.0], depths[:i + 1])))
-
-
 def simulate(diameter: float, insertion_force: float, tissue: Tissue, options: ModelOptions,
              actuation: Actuation | None = None, bevel_sign: int | None = None,
              depth: float | None = None, record: Sequence[float] = ()) -> InsertionResult:
@@ -274,6 +268,9 @@ def simulate(diameter: float, insertion_force: float, tissue: Tissue, options: M
     l_prev = 0.0
     last_tip = (0.0, 0.0)
     need_prev = incremental or not tunnel_ref
+    tunnel_ops = None  # the tunnel operators of this grid, kept when it is small enough
+    if tunnel_ref and m <= _CACHED_INCREMENTS:
+        tunnel_ops = _tunnel_operators(depth, options.increment, n)
     for i, l in enumerate(depths):
         dl = l - l_prev
         v0, t0 = last_tip
@@ -291,7 +288,9 @@ def simulate(diameter: float, insertion_force: float, tissue: Tissue, options: M
         if tunnel_ref:  # continuous polyline: tip positions, then the rest line to l
             tun_x[i + 1] = l
             tun_y[i + 1] = v0 + rest_t * dl
-            b = kt * (_tunnel_operator(depth, options.increment, n, depths, i) @ tun_y[:i + 2])
+            g = (polyline_operator(l, n, tun_x[:i + 2]) if tunnel_ops is None
+                 else tunnel_ops[i])
+            b = kt * (g @ tun_y[:i + 2])
             if bend_ref is not None:
                 b = b + load_vectors(l, n, ei, bend_ref, 0.0, None)
         else:

@@ -16,10 +16,10 @@ from pipeline.model.foundation import case_tissue
 __all__ = ["calibrate_config", "calibrated_config"]
 
 
-def calibrate_config(cfg, options=None) -> needle.Calibration | None:
-    """needle.calibrate on every case's passive experiment, from the config's P and β
-    (``options`` defaults to ``cfg.model``); None unless every case has one."""
-    options = cfg.model if options is None else options
+def calibrate_config(cfg) -> needle.Calibration | None:
+    """needle.calibrate on every case's passive experiment, from the config's P and β;
+    None unless every case has one."""
+    options = cfg.model
     if any(c.passive_exp is None for c in cfg.cases):
         return None
     return needle.calibrate(

@@ -8,8 +8,9 @@ A generated block in a Markdown file is delimited by two comments::
 
 The first word names the table (:data:`BLOCKS`), the second the results folder (relative to
 the repository root) it is read from, through the same readers as the reports
-(:func:`pipeline.report.collect.collect_run`; a study's ``morris.csv`` and
-``active_bands.csv`` through :func:`pipeline.report.collect.collect_study`).
+(:func:`pipeline.report.collect.collect_run`; a study's ``morris.csv``,
+``active_bands.csv``, ``convergence.csv`` and ``measure_next.csv`` through
+:func:`pipeline.report.collect.collect_study`).
 :func:`update_docs` rewrites every block whose folder holds a finished run and leaves the
 others as they are; with ``check=True`` it writes nothing and returns the blocks that
 differ from what it would write, which is what ``tests/test_report.py`` asserts is empty:

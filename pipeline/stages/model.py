@@ -17,7 +17,7 @@ import needle
 from pipeline.config import paths
 from pipeline.config.io import write_csv, write_json
 from pipeline.loads.forces import read_distributed
-from pipeline.model.calibration import calibrate_config
+from pipeline.model.calibration import calibrate_config, calibrated_config
 from pipeline.model.foundation import case_tissue, prefetch
 from pipeline.model.table1 import TABLE1_COLUMNS, table1_row
 from pipeline.plot.model import plot_fig5, plot_fig9, plot_fig10
@@ -145,12 +145,12 @@ def write_model_outputs(
     warnings = _check_validity(runs)
     table = _table_rows(runs, options)
 
-    calib = calibrate_config(cfg, options)
+    calib = calibrate_config(cfg)
     if calib is not None:
-        opts_c = dataclasses.replace(options, cut_angle=calib.cut_angle)
-        runs_c = _runs(cfg, opts_c, list(calib.forces), fits)
+        cfg_c = calibrated_config(cfg, calib)
+        runs_c = _runs(cfg_c, cfg_c.model, [c.insertion_force for c in cfg_c.cases], fits)
         warnings += _check_validity(runs_c, " (calibrated)")
-        table_c = _table_rows(runs_c, opts_c)
+        table_c = _table_rows(runs_c, cfg_c.model)
     fig10_rows, fig10_curves = _fig10(cfg, options) if cfg.fig10 is not None else (None, None)
 
     shapes = []
