@@ -30,8 +30,11 @@ def _coarse(tmp_path: Path, edits: dict | None = None) -> Path:
 
 @pytest.mark.slow
 def test_team13_coarse_run(tmp_path):
+    """The config path and the files, on the coarse mesh with P1 elements (P2 on that mesh
+    is tests/test_fem_team13.py's; that the config's order reaches the solve is the next
+    test's)."""
     out = tmp_path / "out"
-    rec = run(_coarse(tmp_path), out)
+    rec = run(_coarse(tmp_path, {"order =": "order = 1"}), out)
     with open(out / "flux.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert list(rows[0]) == ["position", "part", "z_mm", "x_mm", "ampere_turns", "B_T",
@@ -53,6 +56,42 @@ def test_team13_coarse_run(tmp_path):
     run_json = json.loads((out / "run.json").read_text())
     assert run_json["errors"]["1000.0"]["sections"] == 23
     assert rec["image_channel_max_diff_pct"]
+    assert run_json["order"] == 1 and run_json["unknowns"] == run_json["nodes"]
+
+
+def test_the_configs_mesh_coil_and_newton_keys_reach_the_fe(tmp_path, monkeypatch):
+    """Every key of [mesh] and [coil], the excitations and newton_rtol are what the mesher and
+    the solve receive (the shipped P2 among them), without meshing or solving."""
+    from fem.benchmarks import team13 as bench
+
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def mesh(**kw):
+        seen["mesh"] = kw
+        return "the mesh"
+
+    def solve(tm, sections, ampere_turns, steel, **kw):
+        seen["solve"] = (tm, len(sections), tuple(ampere_turns), kw)
+        raise Stop
+
+    monkeypatch.setattr(bench, "team13_mesh", mesh)
+    monkeypatch.setattr(bench, "team13_solve", solve)
+    cfg = _coarse(tmp_path, {"layers =": "layers = 8", "corner_segments =": "corner_segments = 5",
+                             "newton_rtol =": "newton_rtol = 1e-7", "seed =": "seed = 3",
+                             "gap_margin_mm =": "gap_margin_mm = 1.5"})
+    with pytest.raises(Stop):
+        run(cfg, tmp_path / "out")
+    m = seen["mesh"]
+    assert (m["h_gap"], m["h_steel"], m["h_far"], m["gap_margin"], m["seed"]) == pytest.approx(
+        (1.5e-3, 3.2e-3, 60e-3, 1.5e-3, 3), rel=1e-12)
+    tm, n_sections, ats, kw = seen["solve"]
+    assert tm == "the mesh" and n_sections == 25 and ats == (1000.0, 3000.0)
+    assert kw["order"] == 2 and kw["layers"] == 8 and kw["corner_segments"] == 5
+    assert kw["rtol"] == 1e-7 and list(kw["air_x_mm"]) == [10.0 * k for k in range(1, 12)]
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
 
 
 @pytest.mark.parametrize(

@@ -214,18 +214,26 @@ def test_section_flux_of_uniform_fields_is_exact(coarse):
         section_flux(mesh, g, field, "flange", 1.0 * MM, G=G)
 
 
+@pytest.fixture(scope="module")
+def coarse_p1(coarse):
+    """The P1 solve on the coarse mesh at 1000 and 3000 AT, shared by the two tests below
+    (the 1000 AT solve starts from zero either way, so it is the one the P2 test compares
+    with)."""
+    from fem.benchmarks.team13 import team13_solve
+
+    return team13_solve(coarse, read_measured(), ampere_turns=(1000, 3000))
+
+
 @pytest.mark.slow
-def test_team13_coarse_solve(coarse):
+def test_team13_coarse_solve(coarse_p1):
     """A coarse solve (1.5 mm in the gaps, 3.2 mm in the steel, about 10^4 nodes): Newton
     converges at both excitations; the flux is conserved along the channel (the flange's
     end, the web's top and foot carry the flange's flux to 3 %); the image channel agrees
     to 1 %; and at 1000 AT the sections 1, 12, 25 sit within 25 % of the measurements
     (this mesh overestimates the flux: the scalar potential's P1 solution is too permeable
     on a coarse gap; docs/fem-verification.md has the mesh study)."""
-    from fem.benchmarks.team13 import team13_solve
-
     rows = read_measured()
-    res = team13_solve(coarse, rows, ampere_turns=(1000, 3000))
+    res = coarse_p1
     for r in res:
         assert r.residuals[-1] < 1e-8
         s = r.sections
@@ -244,7 +252,7 @@ def test_team13_coarse_solve(coarse):
 
 
 @pytest.mark.slow
-def test_team13_coarse_solve_p2(coarse):
+def test_team13_coarse_solve_p2(coarse, coarse_p1):
     """P2 (order = 2) on the coarse mesh at 1000 AT: the flux is conserved along the channel
     (the layer integral at the iron's quadrature, 3 %), the image channel agrees to 1 %, and
     the plate's flux at z = 0 is below P1's on the same mesh (the P2 space contains the P1
@@ -253,7 +261,9 @@ def test_team13_coarse_solve_p2(coarse):
     from fem.benchmarks.team13 import team13_solve
 
     rows = read_measured()
-    p1, p2 = (team13_solve(coarse, rows, ampere_turns=(1000,), order=k)[0] for k in (1, 2))
+    p1 = coarse_p1[0]
+    assert p1.ampere_turns == 1000
+    p2 = team13_solve(coarse, rows, ampere_turns=(1000,), order=2)[0]
     assert p2.residuals[-1] < 1e-8
     s = p2.sections
     for k in (18, 19, 25):
