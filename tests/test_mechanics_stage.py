@@ -5,6 +5,7 @@ mechanisms' table and the refusals."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import sys
 
@@ -12,6 +13,7 @@ import pytest
 
 import needle
 import pipeline.model.tip as tipmod
+from needle.rod import rod_deflection
 from pipeline.config import paths
 from pipeline.config.schema import ConfigError, build_config, load_toml
 from pipeline.model.setup import resolve
@@ -47,8 +49,18 @@ def law(monkeypatch):
     return calls
 
 
-@pytest.mark.slow  # the whole mechanics stage: every mechanism, three needles (40 s)
-def test_mechanics_stage_writes_table1_and_the_mechanisms(tmp_path, law):
+@pytest.fixture
+def coarse_rod(monkeypatch):
+    """The stage's Kirchhoff rod (the large-deflection rows) on 201 nodes instead of 801:
+    its dense Newton solves were most of these tests' time. The stage tests check the rows,
+    not the rod's accuracy (tests/test_needle_tip.py checks it against the elastica on 801
+    nodes; test_the_large_deflection_row_is_the_rod_under_the_beams_loads runs it as
+    shipped)."""
+    monkeypatch.setattr(tipmod, "rod_deflection", functools.partial(rod_deflection, nodes=201))
+
+
+@pytest.mark.slow  # the whole mechanics stage: every mechanism, three needles (8 s)
+def test_mechanics_stage_writes_table1_and_the_mechanisms(tmp_path, law, coarse_rod):
     cfg = build_config(_raw(contact="unilateral", shaft_compression=True))
     write_model_outputs(resolve(cfg), tmp_path, FITS)
     table = read_csv(tmp_path / "table1.csv")
@@ -161,7 +173,8 @@ def test_the_coupled_loop_runs_the_mechanics_tip(law):
     assert res.tip_deflection != ref.tip_deflection[-1]  # the loads moved it
 
 
-def test_an_unstable_tip_law_is_reported_as_blanks_with_warnings(tmp_path, monkeypatch):
+def test_an_unstable_tip_law_is_reported_as_blanks_with_warnings(tmp_path, monkeypatch,
+                                                                coarse_rod):
     """The gel's law may have no stable path (dθ/dQ < 0 against the tip's stiffness): the
     stage still writes its files, the tip law's cells blank and the reason in the warnings;
     the cut-angle rows are numbers."""
@@ -179,9 +192,9 @@ def test_an_unstable_tip_law_is_reported_as_blanks_with_warnings(tmp_path, monke
     assert "unstable path" in warnings
 
 
-@pytest.mark.slow  # the mechanics stage with the point cut, calibrated too (30 s)
+@pytest.mark.slow  # the mechanics stage with the point cut, calibrated too (8 s)
 def test_a_cut_that_follows_the_point_runs_the_unstable_crack_law_and_fits_its_force(
-        tmp_path, monkeypatch):
+        tmp_path, monkeypatch, coarse_rod):
     """cut = "point" with a law whose crack kink is unstable (as the gel's): every tip-law
     row is a number (the kink is not used); uncalibrated, the tip goes to the side F_b
     pushes it to (here away from the bevel side); calibrated, F_b per needle reaches its
