@@ -75,35 +75,33 @@ def test_two_configs_with_the_same_fe_inputs_share_an_entry(repo):
 
 @pytest.mark.slow
 def test_changing_an_fe_key_makes_a_new_entry(repo):
+    """Made up to the loads table, the first reader of the sweep's files: the steps after
+    it (fits, model, figures, provenance) read no cache entry, and the chain through them
+    is test_two_configs_with_the_same_fe_inputs_share_an_entry's."""
+    loads = "results/cache_c/loads/d0.38.csv"
     before = entries(repo)
-    proc = make(repo, "CONFIG=configs/cache_c.toml")
+    proc = make(repo, "CONFIG=configs/cache_c.toml", loads)
     assert proc.returncode == 0, proc.stderr
-    assert steps(proc)[:2] == ["targets", "sweep"]
+    assert steps(proc) == ["targets", "sweep", "loads"]
     assert len(entries(repo) - before) == 1
     # and editing a config back to inputs an entry holds copies it, computing nothing
     cfg = repo / "configs" / "cache_c.toml"
     saved = cfg.read_text()
     cfg.write_text(saved.replace("wire_segment_growth = 0.3\n", ""))
     try:
-        proc = make(repo, "CONFIG=configs/cache_c.toml")
+        proc = make(repo, "CONFIG=configs/cache_c.toml", loads)
         assert proc.returncode == 0, proc.stderr
         assert "sweep" not in steps(proc) and "loads" in steps(proc)
+        assert "pipeline.stages.cache copy" in proc.stdout
         a, c = (repo / "results" / n / "forces/d0.38/L150.csv" for n in ("cache_a", "cache_c"))
         assert a.read_bytes() == c.read_bytes()
     finally:
         cfg.write_text(saved)
 
 
-@pytest.mark.slow
-def test_a_deleted_copy_is_rebuilt_from_the_cache(repo):
-    table = repo / "results" / "cache_a" / "forces" / "d0.38" / "L150.csv"
-    before = table.read_bytes()
-    table.unlink()
-    proc = make(repo, "CONFIG=configs/cache_a.toml")
-    assert proc.returncode == 0, proc.stderr
-    assert steps(proc) == ["loads", "fits", "model", "figures", "provenance"]
-    assert table.read_bytes() == before
-    assert "Nothing to be done" in make(repo, "CONFIG=configs/cache_a.toml").stdout
+# A deleted copy rebuilt from the cache (no sweep, its readers rerun, the same bytes, then
+# nothing to do) is tests/test_faults.py::test_30_16_a_deleted_force_table_is_really_rebuilt:
+# the same file deleted on the same thin-wire smoke chain, the same four checks.
 
 
 def test_the_key_follows_the_inputs_and_the_code(tmp_path):
