@@ -247,10 +247,27 @@ CYLINDER = Magnet(
 FIELD_TOL = {("cuboid", 1.0): 0.02, ("cuboid", PAPER_MAGNET.mu_rec): 0.02, ("cylinder", None): 0.03}
 
 
+@pytest.fixture(scope="module")
+def field_mesh(tmp_path_factory):
+    """The FIELD mesh of a magnet and the needle line, made once per magnet geometry (the two
+    cuboid cases differ only in μrec, which the mesh does not see; 5 s a mesh)."""
+    made = {}
+
+    def mesh_for(magnet, nd):
+        key = (magnet.type, magnet.dimensions, magnet.centre, magnet.magnetisation, magnet.axis)
+        if key not in made:
+            path = tmp_path_factory.mktemp("field") / "field.msh"
+            mesh_geometry((magnet,), nd, FIELD, path)
+            made[key] = path
+        return made[key]
+
+    return mesh_for
+
+
 @pytest.mark.parametrize(
     ("shape", "mu_rec"), [("cuboid", 1.0), ("cuboid", PAPER_MAGNET.mu_rec), ("cylinder", None)]
 )
-def test_magnet_field_matches_closed_form(tmp_path, shape, mu_rec):
+def test_magnet_field_matches_closed_form(field_mesh, shape, mu_rec):
     """Total-potential FE field of the magnet against the closed form along the needle:
     magpylib itself for μrec = 1, the self-consistent cell model for the paper's μrec (the
     cuboid's cells, or the cylinder's rings x slices)."""
@@ -261,9 +278,7 @@ def test_magnet_field_matches_closed_form(tmp_path, shape, mu_rec):
         magnet = Magnet(
             **{**PAPER_MAGNET.__dict__, "coercivity": None, "recoil_permeability": mu_rec}
         )
-    path = tmp_path / "field.msh"
-    mesh_geometry((magnet,), nd, FIELD, path)
-    mesh = load_mesh(path, 1, 3)
+    mesh = load_mesh(field_mesh(magnet, nd), 1, 3)
     prob = build_problem(mesh, (magnet,), "robin")
     sol = solve(prob, np.zeros(0, dtype=int), LinearMaterial(1.0))
     el = prob.steel_elements
