@@ -45,20 +45,21 @@ from tissue.gel_fe import Block, MeshSettings, gel_foundation_modes
 r = gel_foundation_modes(1.0, 0.49, 0.38e-3, 10e-3, modes=[("tip", 2e-3), ("uniform", None)],
                          block=Block(20e-3, 20e-3, 20e-3, 20e-3),
                          mesh=MeshSettings(wall_cells=1.0, growth=0.8, size_far=10e-3,
-                                           layer_max=5e-3))
+                                           layer_max=5e-3), solver=sys.argv[1])
 print(" ".join(f"{x.K_T.hex()} {x.k_a.hex()}" for x in r))
 """
 
 
 @pytest.mark.slow
-def test_13_two_gel_solves_in_separate_processes_give_identical_bytes():
+@pytest.mark.parametrize("solver", ["direct", "minres"])
+def test_13_two_gel_solves_in_separate_processes_give_identical_bytes(solver):
     """A small gel block (two lateral modes and the axial one, about 18k unknowns, enough
     for a multilevel AMG hierarchy) solved in two fresh interpreters, at the thread count
-    make pins: the same bits. pyamg's random start vector made them differ in the 7th
-    digit."""
+    make pins: the same bits, by either solver (METIS's order is seeded; pyamg's random
+    start vector made MINRES's differ in the 7th digit)."""
     env = {**os.environ, "PYTHONPATH": str(ROOT), "OPENBLAS_NUM_THREADS": "1",
            "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    procs = [subprocess.Popen([sys.executable, "-c", GEL_RUN], env=env, cwd=ROOT,
+    procs = [subprocess.Popen([sys.executable, "-c", GEL_RUN, solver], env=env, cwd=ROOT,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
              for _ in range(2)]
     out = [p.communicate(timeout=900) for p in procs]
@@ -151,7 +152,7 @@ def _fake_gel_solver(monkeypatch) -> list:
 
     calls = []
 
-    def solve(nu, d, L, shapes, block, mesh):
+    def solve(nu, d, L, shapes, block, mesh, solver="auto"):
         calls.append(len(shapes))
         return [0.5] * len(shapes), 0.25, {"n_elements": 1, "n_unknowns": 1, "iterations": 1,
                                           "solve_cpu_s": 0.0, "solve_wall_s": 0.0}

@@ -190,6 +190,35 @@ def test_modes_solved_together_are_the_modes_solved_apart(tmp_path):
         assert again.cached and again.K_T == r.K_T and again.k_a == r.k_a
 
 
+@pytest.mark.parametrize("nu", [0.3, 0.49, 0.4999])
+def test_the_sparse_lu_and_minres_give_one_foundation(tmp_path, nu):
+    """Two independent linear solves of the same u–p system: the sparse LU on METIS's order
+    (the default below ν = 1/2) and AMG-preconditioned MINRES to 1e-10 agree on K_T and k_a,
+    each cached under its own key; at ν = 1/2 the default is MINRES and the LU is refused."""
+    from tissue.gel_fe import gel_foundation_modes
+
+    tiny = MeshSettings(wall_cells=1.0, growth=1.2, size_far=6e-3, layer_max=5e-3,
+                        layer_ratio=3.0)
+    small = dict(modes=[("tip", 3e-3)], block=SMALL_BLOCK, mesh=tiny, cache_dir=tmp_path)
+    lu, = gel_foundation_modes(1.0, nu, SMALL["d"], SMALL["L"], **small)
+    it, = gel_foundation_modes(1.0, nu, SMALL["d"], SMALL["L"], solver="minres", **small)
+    assert not lu.cached and not it.cached  # two keys
+    assert lu.K_T == pytest.approx(it.K_T, rel=1e-6)
+    assert lu.k_a == pytest.approx(it.k_a, rel=1e-6)
+    assert lu.K_T != it.K_T  # two solves, not one read twice
+
+
+def test_the_sparse_lu_is_refused_at_half_and_auto_takes_minres():
+    from scipy.sparse import identity
+
+    from tissue.gel_fe import solver
+
+    with pytest.raises(ValueError, match="nu < 0.5"):
+        solver._direct(identity(3, format="csr"), 0.5)
+    with pytest.raises(ValueError, match="method = 'lu'"):
+        solver.solve_dirichlet(None, None, None, 0.49, np.arange(1), [], method="lu")
+
+
 # ------------------------------------------------------------- E_T from a record ---
 def _paper_record(seed=0):
     return indentation_record(25.6e3, 0.5, seed=seed, hysteresis=0.15)

@@ -1,7 +1,7 @@
 """A tabulated gel FE for studies: K_T/E_T and k_a/E_T per needle over a ν_T grid and the
 sampled E_T range, interpolated, so that a study never runs the gel FE per sample.
 
-The gel FE (:func:`tissue.gel_fe.gel_foundation`, 30-50 s of CPU a call) is linear in E_T
+The gel FE (:func:`tissue.gel_fe.gel_foundation`, 20-30 s of CPU a call) is linear in E_T
 at fixed ν_T and geometry, but its "tip" mode has the decay length λ(E_T, ν_T) of
 :func:`tissue.foundation.decay_length`, so K_T/E_T depends on E_T too (weakly: λ ∝
 E_T^{-13/48}).  The table holds, per diameter, the FE's K_T/E_T at every (ν node, E node)

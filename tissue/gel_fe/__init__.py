@@ -25,10 +25,14 @@ p = −λ div u:
     [ −B  −M/λ  ] [p] = [0],     M = ∫ p q   (P1 pressure mass matrix)
 
 so ν → 1/2 (1/λ → 0) stays finite: no volumetric locking.  The held unknowns are
-eliminated and the rest solved by preconditioned MINRES (:func:`solver.solve_dirichlet`; a
-direct SuperLU solve of the same system gave the same K_T to 1e-7 but took 6× the CPU
-time at 59k unknowns).  The problem is linear in E for fixed ν and geometry, so it is solved
-once per unit E and scaled.
+eliminated and the rest solved by one sparse LU for every mode (:func:`solver.solve_dirichlet`):
+SuperLU on METIS's nested-dissection order, with the diagonal pivots, which the
+quasi-definite matrix allows below ν = 1/2.  With SuperLU's own orders the same LU took 6×
+MINRES's time; on the nested-dissection order it takes a third of it (21 against 67 CPU s
+for two modes on the default 0.38 mm tunnel, 96k unknowns), and the two agree to 2·10⁻⁶.
+MINRES, preconditioned by smoothed-aggregation AMG and the lumped pressure mass, stays
+available (``solver = "minres"``) and is what ν = 1/2 takes.  The problem is linear in E
+for fixed ν and geometry, so it is solved once per unit E and scaled.
 
 **Geometry and mesh.**  The lateral and the axial modes are both symmetric about the
 plane z = 0 through the tunnel's axis, so only z ≥ 0 is meshed (u_z = 0 on z = 0).

@@ -17,8 +17,9 @@ from pathlib import Path
 __all__ = ["SCHEMA", "cache_key", "cache_path", "read_cache", "write_cache"]
 
 #: Bump when a change of the gel FE changes its numbers (part of the cache key); 2: the AMG
-#: hierarchy built with a seeded generator (solver.py), so a cache of earlier runs is not mixed in.
-SCHEMA = 2
+#: hierarchy built with a seeded generator (solver.py), so a cache of earlier runs is not mixed in;
+#: 3: the sparse LU below ν = 1/2 (the discrete solution to rounding; MINRES's was within 2e-6).
+SCHEMA = 3
 
 
 def cache_path(cache_dir, key: dict) -> Path:
@@ -28,10 +29,13 @@ def cache_path(cache_dir, key: dict) -> Path:
     return Path(cache_dir) / f"gel_fe_{digest}.json"
 
 
-def cache_key(nu, d, L, mode, decay_length, block, mesh) -> dict:
-    """Every input that changes a solve's answer per unit E (SI)."""
+def cache_key(nu, d, L, mode, decay_length, block, mesh, solver: str = "auto") -> dict:
+    """Every input that changes a solve's answer per unit E (SI); the linear ``solver``
+    (:data:`tissue.gel_fe.solver.METHODS`) only when it is not the default."""
     key = {"schema": SCHEMA, "nu": float(nu), "d": float(d), "L": float(L), "mode": mode,
            "block": asdict(block), "mesh": asdict(mesh)}
+    if solver != "auto":
+        key["solver"] = solver
     if mode == "tip":
         key["decay_length"] = float(decay_length)
     return key

@@ -1,11 +1,12 @@
 """The mixed u–p (Taylor–Hood P2/P1) system of linear elasticity per unit E and its solve
-with held unknowns: MINRES preconditioned by smoothed-aggregation AMG and the lumped
-pressure mass. SI units.
+with held unknowns: a sparse LU on a nested-dissection order (the default), or MINRES
+preconditioned by smoothed-aggregation AMG and the lumped pressure mass. SI units.
 
-The solve is bit-reproducible: pyamg estimates the spectral radius that smooths its
-prolongator by Arnoldi from a random start vector drawn from NumPy's global generator, so
-two identical solves used to give K_T differing in the 7th digit; the hierarchy is now
-built with that generator seeded (:data:`AMG_SEED`) and its state restored afterwards.
+Both are bit-reproducible: METIS orders with a fixed seed (:data:`METIS_SEED`); pyamg
+estimates the spectral radius that smooths its prolongator by Arnoldi from a random start
+vector drawn from NumPy's global generator, so two identical solves used to give K_T
+differing in the 7th digit; the hierarchy is now built with that generator seeded
+(:data:`AMG_SEED`) and its state restored afterwards.
 """
 
 from __future__ import annotations
@@ -14,8 +15,8 @@ import contextlib
 
 import numpy as np
 
-__all__ = ["AMG_SEED", "MAXITER", "RTOL", "mixed_system", "pressure_mass", "rigid_modes",
-           "seeded_global_rng", "solve_dirichlet"]
+__all__ = ["AMG_SEED", "MAXITER", "METHODS", "RTOL", "mixed_system", "nested_dissection",
+           "pressure_mass", "rigid_modes", "seeded_global_rng", "solve_dirichlet"]
 
 #: Seed of NumPy's global generator while pyamg builds a hierarchy (the module's text says why).
 AMG_SEED = 2014
@@ -77,31 +78,69 @@ def rigid_modes(ub, rows: np.ndarray) -> np.ndarray:
     return modes[rows]
 
 
-#: MINRES tolerance (relative residual) of the u–p solve.
+#: MINRES tolerance (relative residual) of the u–p solve (``method = "minres"``).
 RTOL = 1e-10
 MAXITER = 5000
+#: The methods :func:`solve_dirichlet` takes: "auto" (the default: the sparse LU below
+#: ν = 1/2, MINRES at ν = 1/2), the sparse LU, or preconditioned MINRES.
+METHODS = ("auto", "direct", "minres")
+#: METIS's seed for the nested-dissection ordering (the ordering, and so the factor's
+#: rounding, is then the same on every run).
+METIS_SEED = 2014
+#: Largest relative residual a direct solve may leave before it is an error.
+DIRECT_RESIDUAL = 1e-9
 
 
-def solve_dirichlet(K, ub, pb, nu: float, dofs: np.ndarray,
-                     values: list[np.ndarray]) -> tuple[list[float], int]:
-    """For each prescribed vector ``values[i]`` (u-unknowns, nonzero only on ``dofs``),
-    solve with all ``dofs`` held and return xᵀKx (the reactions' work) and the largest
-    MINRES iteration count.
+def nested_dissection(matrix) -> np.ndarray:
+    """METIS's fill-reducing nested-dissection order of a structurally symmetric sparse
+    matrix (its graph without the diagonal): a permutation of its rows."""
+    import pymetis
 
-    MINRES with the block-diagonal preconditioner diag(AMG(A), S), where AMG is pyamg's
-    smoothed aggregation with the rigid-body modes and S = (1/(2G) + 1/λ)·diag(M), the
-    lumped pressure mass matrix scaled as the Schur complement; the iteration count does
-    not grow as ν → 1/2.  A solver that does not converge is an error, never a number.
-    """
+    coo = matrix.tocoo()
+    off = coo.row != coo.col
+    from scipy.sparse import csr_matrix
+
+    graph = csr_matrix((np.ones(int(off.sum()), dtype=np.int8), (coo.row[off], coo.col[off])),
+                       shape=matrix.shape)
+    # METIS returns (perm, iperm): row i of the reordered matrix is row perm[i]
+    perm, _ = pymetis.nested_dissection(pymetis.CSRAdjacency(graph.indptr, graph.indices),
+                                        options=pymetis.Options(seed=METIS_SEED))
+    return np.asarray(perm, dtype=np.int64)
+
+
+def _direct(Kff, nu: float):
+    """x = solve(b) for the held system: SuperLU on METIS's nested-dissection order.
+
+    Below ν = 1/2 the u–p matrix is quasi-definite (A positive definite, −M/λ negative
+    definite), so every symmetric order factors without pivoting and the diagonal pivots
+    are kept (no fill from pivoting).  At ν = 1/2 the pressure block is zero: SuperLU's
+    threshold pivoting then took 204 CPU s and 7 GB on the default tunnel, against 67 s
+    for MINRES, so "auto" takes MINRES there."""
+    from scipy.sparse.linalg import splu
+
+    if not nu < 0.5:
+        raise ValueError(f"nu = {nu!r}: the direct solve needs nu < 0.5 (use 'minres')")
+    perm = nested_dissection(Kff)
+    lu = splu(Kff[perm][:, perm].tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.0,
+              options={"SymmetricMode": True})
+
+    def solve(b):
+        x = np.empty_like(b)
+        x[perm] = lu.solve(b[perm])
+        res = np.linalg.norm(Kff @ x - b) / max(np.linalg.norm(b), np.finfo(float).tiny)
+        if not (np.all(np.isfinite(x)) and res < DIRECT_RESIDUAL):
+            raise RuntimeError(f"gel FE: the direct solve left a relative residual {res:.1e} "
+                               f"(limit {DIRECT_RESIDUAL:.0e})")
+        return x, 0
+
+    return solve
+
+
+def _minres(K, Kff, ub, pb, nu: float, free_u: np.ndarray):
+    """x, iterations = solve(b): MINRES with diag(AMG(A), S) (see :func:`solve_dirichlet`)."""
     import pyamg
     from scipy.sparse.linalg import LinearOperator, minres
 
-    n, n_u = K.shape[0], ub.N
-    free = np.setdiff1d(np.arange(n), dofs)
-    Kf = K[free]
-    Kff = Kf[:, free].tocsr()
-    Kfd = Kf[:, dofs].tocsr()
-    free_u = free[free < n_u]
     nfu = free_u.size
     with seeded_global_rng():  # its spectral-radius estimate starts from a random vector
         amg = pyamg.smoothed_aggregation_solver(
@@ -120,23 +159,60 @@ def solve_dirichlet(K, ub, pb, nu: float, dofs: np.ndarray,
         return out
 
     prec = LinearOperator(Kff.shape, matvec=apply, dtype=float)
+
+    def solve(b):
+        count = [0]
+
+        def step(_xk):
+            count[0] += 1
+
+        x, info = minres(Kff, b, M=prec, rtol=RTOL, maxiter=MAXITER, callback=step)
+        if info != 0 or not np.all(np.isfinite(x)):
+            raise RuntimeError(f"gel FE: MINRES did not converge (info = {info}, "
+                               f"{count[0]} iterations)")
+        return x, count[0]
+
+    return solve
+
+
+def solve_dirichlet(K, ub, pb, nu: float, dofs: np.ndarray, values: list[np.ndarray],
+                    method: str = "auto") -> tuple[list[float], int]:
+    """For each prescribed vector ``values[i]`` (u-unknowns, nonzero only on ``dofs``),
+    solve with all ``dofs`` held and return xᵀKx (the reactions' work) and the largest
+    iteration count (0 for the direct solve).
+
+    ``method = "direct"`` (what "auto" takes below ν = 1/2): one sparse LU of the held
+    matrix (SuperLU on METIS's nested-dissection order) for every prescribed vector: the
+    discrete solution to rounding, its residual checked. ``"minres"``: MINRES with the
+    block-diagonal preconditioner diag(AMG(A), S), where AMG is pyamg's smoothed aggregation
+    with the rigid-body modes and S = (1/(2G) + 1/λ)·diag(M), the lumped pressure mass
+    matrix scaled as the Schur complement, to a relative residual of :data:`RTOL` (what
+    "auto" takes at ν = 1/2); its iteration count does not grow as ν → 1/2, but on the
+    tunnel's stretched elements the AMG is weak (about 500 iterations; with the A block
+    solved exactly, 19): on the default tunnel (0.38 mm, 150 mm, ν = 0.49; the tip mode and
+    the axial one) the two agree to 2·10⁻⁶ and 2·10⁻⁷ in the work, the LU in 21 CPU s
+    against MINRES's 67.
+    A solver that does not converge is an error, never a number.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method = {method!r}: must be one of {METHODS}")
+    if method == "auto":
+        method = "direct" if nu < 0.5 else "minres"
+    n, n_u = K.shape[0], ub.N
+    free = np.setdiff1d(np.arange(n), dofs)
+    Kf = K[free]
+    Kff = Kf[:, free].tocsr()
+    Kfd = Kf[:, dofs].tocsr()
+    solve = (_direct(Kff, nu) if method == "direct"
+             else _minres(K, Kff, ub, pb, nu, free[free < n_u]))
     works, iters = [], 0
     for val in values:
         x = np.zeros(n)
         x[: val.size] = val
-        count = [0]
-
-        def step(_xk, count=count):
-            count[0] += 1
-
-        rhs = -(Kfd @ x[dofs])
-        sol, info = minres(Kff, rhs, M=prec, rtol=RTOL, maxiter=MAXITER, callback=step)
-        if info != 0 or not np.all(np.isfinite(sol)):
-            raise RuntimeError(f"gel FE: MINRES did not converge (info = {info}, "
-                               f"{count[0]} iterations)")
+        sol, count = solve(-(Kfd @ x[dofs]))
         x[free] = sol
         works.append(float(x @ (K @ x)))
-        iters = max(iters, count[0])
+        iters = max(iters, count)
     return works, iters
 
 

@@ -1,5 +1,5 @@
-"""K_T and k_a of the gel around a tunnel from the FE: one mesh, one assembly and one AMG
-hierarchy for every lateral mode and the axial one, scaled by E, cached on disk. SI units."""
+"""K_T and k_a of the gel around a tunnel from the FE: one mesh, one assembly and one LU
+for every lateral mode and the axial one, scaled by E, cached on disk. SI units."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import numpy as np
 from tissue.gel_fe.cache import cache_key, cache_path, read_cache, write_cache
 from tissue.gel_fe.geometry import GEL_BLOCK, GEL_MESH, Block, MeshSettings, mode_shape
 from tissue.gel_fe.mesh import tunnel_mesh
-from tissue.gel_fe.solver import mixed_system, solve_dirichlet
+from tissue.gel_fe.solver import METHODS, mixed_system, solve_dirichlet
 
 __all__ = ["FE_NU_RANGE", "GelFoundation", "fe_takes_nu", "gel_foundation", "gel_foundation_modes",
            "is_cached"]
@@ -64,9 +64,9 @@ def _check_inputs(E, nu, d, L):
 
 
 def _solve_modes(nu: float, d: float, L: float, shapes: list, block: Block,
-                 mesh: MeshSettings) -> tuple[list[float], float, dict]:
+                 mesh: MeshSettings, solver: str = "auto") -> tuple[list[float], float, dict]:
     """Per unit E: K_T/E for each lateral shape v(x) and k_a/E, from one mesh, one
-    assembly and one AMG hierarchy (a MINRES solve per mode); and the run's record."""
+    assembly and one factorisation (a solve per mode); and the run's record."""
     m = tunnel_mesh(d, L, block, mesh)
     c0, w0 = time.process_time(), time.perf_counter()
     K, ub, pb = mixed_system(m, nu)
@@ -83,7 +83,7 @@ def _solve_modes(nu: float, d: float, L: float, shapes: list, block: Block,
         values.append(lateral)
     axial = np.zeros(ub.N)
     axial[wall.all("u^1")] = 1.0
-    works, iters = solve_dirichlet(K, ub, pb, nu, dofs, [*values, axial])
+    works, iters = solve_dirichlet(K, ub, pb, nu, dofs, [*values, axial], method=solver)
     cpu, wall_t = time.process_time() - c0, time.perf_counter() - w0
     gauss, wts = np.polynomial.legendre.leggauss(32)
     edges = np.linspace(0.0, L, 65)  # composite Gauss: the "tip" mode varies on λ ≪ L
@@ -93,7 +93,9 @@ def _solve_modes(nu: float, d: float, L: float, shapes: list, block: Block,
     # half model: the full model's work is twice; energy ½K∫v² = full work / 2
     K_T = [2.0 * w / float(np.sum(wq * shape(xq) ** 2)) for w, shape in zip(works, shapes,
                                                                              strict=False)]
+    method = solver if solver != "auto" else ("direct" if nu < 0.5 else "minres")
     run = {"n_elements": int(m.nelements), "n_unknowns": int(K.shape[0]), "iterations": iters,
+           "solver": method,
            "solve_cpu_s": cpu, "solve_wall_s": wall_t}
     return K_T, 2.0 * works[-1] / L, run
 
@@ -108,19 +110,24 @@ def gel_foundation_modes(
     block: Block = GEL_BLOCK,
     mesh: MeshSettings = GEL_MESH,
     cache_dir: str | os.PathLike | None = None,
+    solver: str = "auto",
 ) -> list[GelFoundation]:
     """:func:`gel_foundation` for several lateral ``modes`` ((mode, decay_length) pairs) of
-    one gel and tunnel: the modes not in the cache share one mesh, assembly and AMG
-    hierarchy (one MINRES solve each, and one axial solve), and each is cached under the
-    key :func:`gel_foundation` would use.  The times recorded are those of the shared run."""
+    one gel and tunnel: the modes not in the cache share one mesh, assembly and LU
+    (or AMG hierarchy) (one solve each, and one axial solve), and each is cached under the
+    key :func:`gel_foundation` would use.  The times recorded are those of the shared run.
+    ``solver``: the linear solve (:data:`tissue.gel_fe.solver.METHODS`; "auto", the sparse
+    LU below ν = 1/2, by default)."""
     _check_inputs(E, nu, d, L)
+    if solver not in METHODS:
+        raise ValueError(f"solver = {solver!r}: must be one of {METHODS}")
     shapes = [mode_shape(mode, L, lam) for mode, lam in modes]
-    keys = [cache_key(nu, d, L, mode, lam, block, mesh) for mode, lam in modes]
+    keys = [cache_key(nu, d, L, mode, lam, block, mesh, solver) for mode, lam in modes]
     paths = [cache_path(cache_dir, k) if cache_dir is not None else None for k in keys]
     recs: list[dict | None] = [read_cache(p, k) for p, k in zip(paths, keys, strict=True)]
     todo = [i for i, r in enumerate(recs) if r is None]
     if todo:
-        K_T, k_a, run = _solve_modes(nu, d, L, [shapes[i] for i in todo], block, mesh)
+        K_T, k_a, run = _solve_modes(nu, d, L, [shapes[i] for i in todo], block, mesh, solver)
         for i, kt in zip(todo, K_T, strict=True):
             recs[i] = {"K_T_per_E": kt, "k_a_per_E": k_a, **run, "key": keys[i]}
             if paths[i] is not None:
