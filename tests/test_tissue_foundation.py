@@ -216,7 +216,12 @@ def test_the_sparse_lu_is_refused_at_half_and_auto_takes_minres():
     with pytest.raises(ValueError, match="nu < 0.5"):
         solver._direct(identity(3, format="csr"), 0.5)
     with pytest.raises(ValueError, match="method = 'lu'"):
-        solver.solve_dirichlet(None, None, None, 0.49, np.arange(1), [], method="lu")
+        solver.choose_method("lu", 0.49, 10)
+    assert solver.choose_method("auto", 0.49, 96_000) == "direct"
+    assert solver.choose_method("auto", 0.5, 96_000) == "minres"
+    big = solver.DIRECT_MAX_UNKNOWNS + 1  # a refined mesh's LU would not fit in memory
+    assert solver.choose_method("auto", 0.49, big) == "minres"
+    assert solver.choose_method("direct", 0.49, big) == "direct"
 
 
 # ------------------------------------------------------------- E_T from a record ---

@@ -15,8 +15,9 @@ import contextlib
 
 import numpy as np
 
-__all__ = ["AMG_SEED", "MAXITER", "METHODS", "RTOL", "mixed_system", "nested_dissection",
-           "pressure_mass", "rigid_modes", "seeded_global_rng", "solve_dirichlet"]
+__all__ = ["AMG_SEED", "DIRECT_MAX_UNKNOWNS", "MAXITER", "METHODS", "RTOL", "choose_method",
+           "mixed_system", "nested_dissection", "pressure_mass", "rigid_modes",
+           "seeded_global_rng", "solve_dirichlet"]
 
 #: Seed of NumPy's global generator while pyamg builds a hierarchy (the module's text says why).
 AMG_SEED = 2014
@@ -81,14 +82,27 @@ def rigid_modes(ub, rows: np.ndarray) -> np.ndarray:
 #: MINRES tolerance (relative residual) of the u–p solve (``method = "minres"``).
 RTOL = 1e-10
 MAXITER = 5000
-#: The methods :func:`solve_dirichlet` takes: "auto" (the default: the sparse LU below
-#: ν = 1/2, MINRES at ν = 1/2), the sparse LU, or preconditioned MINRES.
+#: The methods :func:`solve_dirichlet` takes: "auto" (the default, :func:`choose_method`),
+#: the sparse LU, or preconditioned MINRES.
 METHODS = ("auto", "direct", "minres")
+#: Above this many unknowns "auto" takes MINRES: the LU's factor grows faster than the
+#: system (1.2·10⁸ entries, 1.5 GB, at 96k unknowns), so a refined mesh would not fit.
+DIRECT_MAX_UNKNOWNS = 250_000
 #: METIS's seed for the nested-dissection ordering (the ordering, and so the factor's
 #: rounding, is then the same on every run).
 METIS_SEED = 2014
 #: Largest relative residual a direct solve may leave before it is an error.
 DIRECT_RESIDUAL = 1e-9
+
+
+def choose_method(method: str, nu: float, n_unknowns: int) -> str:
+    """The solve ``method`` stands for: "auto" is the sparse LU below ν = 1/2 and up to
+    :data:`DIRECT_MAX_UNKNOWNS` unknowns, else MINRES; the others are themselves."""
+    if method not in METHODS:
+        raise ValueError(f"method = {method!r}: must be one of {METHODS}")
+    if method != "auto":
+        return method
+    return "direct" if nu < 0.5 and n_unknowns <= DIRECT_MAX_UNKNOWNS else "minres"
 
 
 def nested_dissection(matrix) -> np.ndarray:
@@ -181,7 +195,8 @@ def solve_dirichlet(K, ub, pb, nu: float, dofs: np.ndarray, values: list[np.ndar
     solve with all ``dofs`` held and return xᵀKx (the reactions' work) and the largest
     iteration count (0 for the direct solve).
 
-    ``method = "direct"`` (what "auto" takes below ν = 1/2): one sparse LU of the held
+    ``method = "direct"`` (what "auto" takes below ν = 1/2 on up to
+    :data:`DIRECT_MAX_UNKNOWNS` unknowns): one sparse LU of the held
     matrix (SuperLU on METIS's nested-dissection order) for every prescribed vector: the
     discrete solution to rounding, its residual checked. ``"minres"``: MINRES with the
     block-diagonal preconditioner diag(AMG(A), S), where AMG is pyamg's smoothed aggregation
@@ -194,10 +209,7 @@ def solve_dirichlet(K, ub, pb, nu: float, dofs: np.ndarray, values: list[np.ndar
     against MINRES's 67.
     A solver that does not converge is an error, never a number.
     """
-    if method not in METHODS:
-        raise ValueError(f"method = {method!r}: must be one of {METHODS}")
-    if method == "auto":
-        method = "direct" if nu < 0.5 else "minres"
+    method = choose_method(method, nu, K.shape[0])
     n, n_u = K.shape[0], ub.N
     free = np.setdiff1d(np.arange(n), dofs)
     Kf = K[free]

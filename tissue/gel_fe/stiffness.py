@@ -13,7 +13,7 @@ import numpy as np
 from tissue.gel_fe.cache import cache_key, cache_path, read_cache, write_cache
 from tissue.gel_fe.geometry import GEL_BLOCK, GEL_MESH, Block, MeshSettings, mode_shape
 from tissue.gel_fe.mesh import tunnel_mesh
-from tissue.gel_fe.solver import METHODS, mixed_system, solve_dirichlet
+from tissue.gel_fe.solver import METHODS, choose_method, mixed_system, solve_dirichlet
 
 __all__ = ["FE_NU_RANGE", "GelFoundation", "fe_takes_nu", "gel_foundation", "gel_foundation_modes",
            "is_cached"]
@@ -93,7 +93,7 @@ def _solve_modes(nu: float, d: float, L: float, shapes: list, block: Block,
     # half model: the full model's work is twice; energy ½K∫v² = full work / 2
     K_T = [2.0 * w / float(np.sum(wq * shape(xq) ** 2)) for w, shape in zip(works, shapes,
                                                                              strict=False)]
-    method = solver if solver != "auto" else ("direct" if nu < 0.5 else "minres")
+    method = choose_method(solver, nu, K.shape[0])
     run = {"n_elements": int(m.nelements), "n_unknowns": int(K.shape[0]), "iterations": iters,
            "solver": method,
            "solve_cpu_s": cpu, "solve_wall_s": wall_t}
