@@ -10,7 +10,9 @@ The first word names the table (:data:`BLOCKS`), the second the results folder (
 the repository root) it is read from, through the same readers as the reports
 (:func:`pipeline.report.collect.collect_run`; a study's ``morris.csv``,
 ``active_bands.csv``, ``convergence.csv`` and ``measure_next.csv`` through
-:func:`pipeline.report.collect.collect_study`).
+:func:`pipeline.report.collect.collect_study`; its ``samples.csv`` and ``timing.json``
+through :func:`pipeline.report.samples.summarise`, the one block whose marker may name
+more words after the folder: conditions on the study's inputs, ``nu_T<0.46``).
 :func:`update_docs` rewrites every block whose folder holds a finished run and leaves the
 others as they are; with ``check=True`` it writes nothing and returns the blocks that
 differ from what it would write, which is what ``tests/test_report.py`` asserts is empty:
@@ -30,8 +32,9 @@ from pipeline.config.io import sha256_file
 from pipeline.report.cells import cell, csv_cell, read_csv, read_json
 from pipeline.report.collect import collect_run, collect_study
 from pipeline.report.render import env, write_text
+from pipeline.report.samples import summarise
 
-__all__ = ["BLOCKS", "find_blocks", "render_block", "update_docs", "update_text"]
+__all__ = ["BLOCKS", "TAKES_ARGS", "find_blocks", "render_block", "update_docs", "update_text"]
 
 
 def _table_files(target: Path) -> tuple[Path, Path]:
@@ -215,11 +218,17 @@ BLOCKS = {
     "tip_laws": ("docs_tip_laws.md.j2", ("provenance.json", "tip_laws.csv"), _tip_laws),
     "agreement": ("docs_agreement.md.j2", ("provenance.json",), _agreement),
     "shallow": ("docs_shallow.md.j2", ("study.json", "shallow.csv"), _shallow),
+    "inputs": ("docs_inputs.md.j2", ("study.json",), collect_study),
+    "samples": ("docs_samples.md.j2", ("study.json", "samples.csv"), summarise),
 }
+
+#: The blocks whose marker may name arguments after the folder (conditions on the inputs).
+TAKES_ARGS = ("samples",)
 
 
 _BLOCK = re.compile(
-    r"^(?P<open><!-- generated: (?P<name>[\w-]+) (?P<folder>[^\s>]+) -->\n)"
+    r"^(?P<open><!-- generated: (?P<name>[\w-]+) (?P<folder>[^\s>]+)"
+    r"(?P<args>(?: (?!-->)\S+)*) -->\n)"
     r"(?P<body>.*?)"
     r"^(?P<close><!-- end generated -->)$",
     re.S | re.M,
@@ -233,6 +242,10 @@ def find_blocks(text: str) -> list[re.Match]:
         if b["name"] not in BLOCKS:
             raise ValueError(f"generated block {b['name']!r}: unknown table (one of "
                              f"{', '.join(BLOCKS)})")
+        if b["args"] and b["name"] not in TAKES_ARGS:
+            raise ValueError(f"generated block {b['name']} {b['folder']}: takes no arguments "
+                             f"after its folder (got{b['args']}; only {', '.join(TAKES_ARGS)} "
+                             "does)")
     opened = len(re.findall(r"^<!-- generated:", text, re.M))
     if opened != len(blocks):
         raise ValueError(f"{opened} '<!-- generated:' markers but {len(blocks)} complete "
@@ -240,13 +253,14 @@ def find_blocks(text: str) -> list[re.Match]:
     return blocks
 
 
-def render_block(name: str, folder: Path, label: str) -> str | None:
-    """The body of a block from ``folder``; None when the folder has no finished run."""
+def render_block(name: str, folder: Path, label: str, args: tuple[str, ...] = ()) -> str | None:
+    """The body of a block from ``folder`` (``args``: the marker's words after the folder,
+    for the blocks of :data:`TAKES_ARGS`); None when the folder has no finished run."""
     template, needs, reader = BLOCKS[name]
     files = _table_files(Path(folder)) if name == "csv" else [Path(folder) / f for f in needs]
     if not all(f.is_file() for f in files):
         return None
-    doc: dict[str, Any] = reader(folder)
+    doc: dict[str, Any] = reader(folder, *args)
     body = env("md").get_template(template).render(doc=doc, folder=label)
     return body.rstrip("\n") + "\n"
 
@@ -256,7 +270,8 @@ def update_text(text: str, root: Path) -> tuple[str, list[str], list[str]]:
     out, pos, changed, skipped = [], 0, [], []
     for b in find_blocks(text):
         out.append(text[pos:b.start()])
-        body = render_block(b["name"], Path(root) / b["folder"], b["folder"])
+        body = render_block(b["name"], Path(root) / b["folder"], b["folder"],
+                            tuple(b["args"].split()))
         where = f"{b['name']} {b['folder']}"
         if body is None:
             skipped.append(where)
