@@ -89,16 +89,26 @@ def test_samples_block_follows_the_file(tmp_path):
     assert "| `nu_T` ≥ 0.48 | 2 | 100 % (2/2) |" in doc.read_text()
 
 
-@pytest.mark.parametrize("cond, match", [("nu_T=0.4", "must be <input><op><number>"),
-                                         ("K_T<3", "'K_T' is not an input")])
-def test_samples_block_refuses_a_bad_condition_and_writes_nothing(tmp_path, cond, match):
+def test_samples_block_refuses_a_bad_condition_and_writes_nothing(tmp_path):
     _wire(tmp_path / "results" / "studies" / "w")
     doc = tmp_path / "r.md"
-    text = f"<!-- generated: samples results/studies/w {cond} -->\nold\n<!-- end generated -->\n"
+    text = "<!-- generated: samples results/studies/w nu_T=0.4 -->\nold\n<!-- end generated -->\n"
     doc.write_text(text)
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(ValueError, match="must be <input><op><number>"):
         update_docs([doc], tmp_path)
     assert doc.read_text() == text
+
+
+def test_samples_block_of_a_run_without_the_conditions_input_is_skipped(tmp_path):
+    """A study of other inputs written under the same name (a toy study, say) cannot fill
+    the block: it is left as it is and reported as skipped, and make docs goes on."""
+    _wire(tmp_path / "results" / "studies" / "w")
+    doc = tmp_path / "r.md"
+    text = "<!-- generated: samples results/studies/w K_T<3 -->\nold\n<!-- end generated -->\n"
+    doc.write_text(text)
+    lines = update_docs([doc], tmp_path)
+    assert doc.read_text() == text
+    assert any("skipped" in line for line in lines), lines
 
 
 def test_only_the_samples_block_takes_arguments():

@@ -260,7 +260,9 @@ def render_block(name: str, folder: Path, label: str, args: tuple[str, ...] = ()
     files = _table_files(Path(folder)) if name == "csv" else [Path(folder) / f for f in needs]
     if not all(f.is_file() for f in files):
         return None
-    doc: dict[str, Any] = reader(folder, *args)
+    doc: dict[str, Any] | None = reader(folder, *args)
+    if doc is None:  # a run that cannot fill this block (another study of the same name)
+        return None
     body = env("md").get_template(template).render(doc=doc, folder=label)
     return body.rstrip("\n") + "\n"
 
@@ -294,7 +296,8 @@ def update_docs(files: list[Path], root: Path, check: bool = False) -> list[str]
         new, changed, skipped = update_text(text, root)
         verb = "differs from the results (run make docs)" if check else "rewritten"
         lines += [f"{f}: {c}: {verb}" for c in changed]
-        lines += [f"{f}: {s}: skipped, no finished run there" for s in skipped]
+        lines += [f"{f}: {s}: skipped, no finished run there (or none that can fill it)"
+                  for s in skipped]
         if changed and not check:
             write_text(f, new)
     return lines

@@ -34,16 +34,13 @@ _OPS = {"<": lambda x, v: x < v, "<=": lambda x, v: x <= v, ">": lambda x, v: x 
         ">=": lambda x, v: x >= v}
 
 
-def parse_condition(text: str, inputs: list[str]) -> tuple[str, str, float]:
+def parse_condition(text: str) -> tuple[str, str, float]:
     """(input, operator, value) of a block's condition such as ``nu_T<0.46``; a one-line
-    ValueError naming the condition when it is malformed or names no input of the study."""
+    ValueError naming the condition when it is malformed."""
     m = _COND.match(text)
     if m is None:
         raise ValueError(f"samples block condition {text!r}: must be <input><op><number> "
                          "with op one of <, <=, >=, > (e.g. nu_T<0.46)")
-    if m["input"] not in inputs:
-        raise ValueError(f"samples block condition {text!r}: {m['input']!r} is not an input "
-                         f"of the study (one of {', '.join(inputs)})")
     return m["input"], m["op"], float(m["value"])
 
 
@@ -97,18 +94,22 @@ def _side(rows: list[dict[str, str]], tag: str) -> tuple[int, int]:
     return on, known
 
 
-def summarise(folder: Path, *conditions: str) -> dict[str, Any]:
+def summarise(folder: Path, *conditions: str) -> dict[str, Any] | None:
     """The block's data: per needle the counts and tips of ``samples.csv``, the share on the
-    magnet's side for all samples and within each of ``conditions``, and ``timing.json``."""
+    magnet's side for all samples and within each of ``conditions``, and ``timing.json``.
+    None (the block is skipped, as for a folder with no run) when a condition names an
+    input the run did not vary: another study written under the same name."""
     folder = Path(folder)
+    parsed = [parse_condition(text) for text in conditions]
     rows = read_csv(folder / "samples.csv")
     if not rows:
         raise ValueError(f"{folder / 'samples.csv'}: no samples")
     tags = [m["d"] for c in rows[0] if (m := _TIP.match(c))]
     inputs = [i["name"] for i in (read_json(folder / "study.json") or {}).get("inputs", [])]
+    if any(name not in inputs for name, _, _ in parsed):
+        return None
     groups = [("all", rows)]
-    for text in conditions:
-        name, op, value = parse_condition(text, inputs)
+    for name, op, value in parsed:
         groups.append((f"`{name}` {op.replace('<=', '≤').replace('>=', '≥')} {value:g}",
                        [r for r in rows if _OPS[op](float(r[name]), value)]))
     return {
