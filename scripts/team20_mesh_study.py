@@ -7,7 +7,10 @@ the size of the downward pull on the whole pole), the measurement and the eggshe
 force's error (%), and the CPU and wall seconds of the solve (CPU: ``time.process_time``
 of this process; wall is inflated when the machine is shared). The CSV has the same
 columns. Sizes at scale 1: fem.benchmarks.team20.team20_mesh's defaults. ``--order 2``
-solves with P2 elements (an ``order`` column says which).
+solves with P2 elements (an ``order`` column says which). ``--box-scale k`` scales the
+air box (its half width and its extent below and above the yoke's mid-height, z = 75 mm)
+by k, h_far unchanged (a ``box_scale`` column says which); ``--h-gap-mm`` refines the gap
+alone.
 
     python scripts/team20_mesh_study.py --from-csv results/team20_mesh.csv
 
@@ -23,17 +26,19 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import io
 import time
 from pathlib import Path
 
-from fem.benchmarks.team20 import MEASURED_FORCE_N, team20_mesh, team20_solve
+from fem.benchmarks.team20 import MEASURED_FORCE_N, Team20Geometry, team20_mesh, team20_solve
 from pipeline.config.io import write_text
 
 COLUMNS = [
     "order",
     "scale",
     "h_gap_mm",
+    "box_scale",
     "nodes",
     "tets",
     "ampere_turns",
@@ -68,17 +73,21 @@ def markdown(path: Path) -> str:
     ats = sorted({int(float(r["ampere_turns"])) for r in rows})
     out = ["| order | scale | h_gap mm | nodes | " + " | ".join(f"{a} AT" for a in ats)
            + " | CPU s (max) |", "|---|---|---|---|" + "---|" * len(ats) + "---|"]
-    keys = sorted({(r.get("order", "1"), float(r["scale"])) for r in rows},
-                  key=lambda k: (k[0], -k[1]))
-    for order, scale in keys:
-        sel = {int(float(r["ampere_turns"])): r for r in rows
-               if r.get("order", "1") == order and float(r["scale"]) == scale}
+    out[0] = out[0].replace("| h_gap mm |", "| h_gap mm | box × |")
+    out[1] += "---|"
+
+    def key(r):
+        return (r.get("order", "1"), float(r["scale"]), float(r["h_gap_mm"]),
+                float(r.get("box_scale") or 1))
+
+    for k in sorted({key(r) for r in rows}, key=lambda k: (k[0], -k[1], -k[2], k[3])):
+        sel = {int(float(r["ampere_turns"])): r for r in rows if key(r) == k}
         r0 = next(iter(sel.values()))
         cells = [f"{float(sel[a]['force_eggshell_N']):.3f} "
                  f"({100 * (float(sel[a]['force_eggshell_N']) / mean[a] - 1):+.1f} %)"
-                 for a in ats]
+                 if a in sel else "" for a in ats]
         cpu = max(float(r["cpu_s"]) for r in sel.values())
-        out.append(f"| P{order} | {scale:g} | {r0['h_gap_mm']} | {r0['nodes']} | "
+        out.append(f"| P{k[0]} | {k[1]:g} | {r0['h_gap_mm']} | {k[3]:g} | {r0['nodes']} | "
                    + " | ".join(cells) + f" | {cpu:.1f} |")
     return "\n".join(out)
 
@@ -91,8 +100,11 @@ def extrapolate(path: Path) -> None:
         rows = list(csv.DictReader(fh))
     print("ampere_turns method h_mm(3 finest) F_N(3 finest) order_p F_inf_N measured_N err_inf_pct")
     for at, order in sorted({(float(r["ampere_turns"]), r.get("order", "1")) for r in rows}):
+        # the series of every size scaled together, in the problem's box
         sel = sorted((r for r in rows if float(r["ampere_turns"]) == at
-                      and r.get("order", "1") == order), key=lambda r: float(r["h_gap_mm"]))[:3]
+                      and r.get("order", "1") == order and float(r.get("box_scale") or 1) == 1
+                      and abs(float(r["h_gap_mm"]) - 0.5 * float(r["scale"])) < 1e-6),
+                     key=lambda r: float(r["h_gap_mm"]))[:3]
         if len(sel) < 3:
             continue
         h = [float(r["h_gap_mm"]) for r in sel]
@@ -118,6 +130,9 @@ def main(argv=None) -> None:
                          "first --scales value")
     ap.add_argument("--ampere-turns", type=float, nargs="+", default=[1000, 3000, 4500, 5000])
     ap.add_argument("--order", type=int, default=1, choices=(1, 2))
+    ap.add_argument("--box-scale", type=float, nargs="+", default=[1.0],
+                    help="air-box factors (each a mesh of its own, with every --scales / "
+                         "--h-gap-mm entry)")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
     if args.from_csv is not None:
@@ -130,9 +145,16 @@ def main(argv=None) -> None:
         specs = [(s0, dict(h_gap=h * 1e-3 / s0)) for h in args.h_gap_mm]
     else:
         specs = [(s, {}) for s in args.scales]
-    for s, kw in specs:
+    g0 = Team20Geometry()
+    mid = 0.5 * g0.yoke_height
+    specs = [(s, kw, k) for s, kw in specs for k in args.box_scale]
+    for s, kw, k in specs:
+        if not k >= 1:
+            raise SystemExit(f"--box-scale {k}: must be >= 1 (the box must hold the yoke)")
+        geo = dataclasses.replace(g0, box_half=k * g0.box_half,
+                                  box_z=tuple(mid + k * (z - mid) for z in g0.box_z))
         c0 = time.process_time()
-        tm = team20_mesh(scale=s, **kw)
+        tm = team20_mesh(scale=s, geometry=geo, **kw)
         mesh_cpu = time.process_time() - c0
         for r in team20_solve(tm, args.ampere_turns, order=args.order):
             meas = MEASURED_FORCE_N.get(int(round(r.ampere_turns)))
@@ -141,6 +163,7 @@ def main(argv=None) -> None:
                 order=args.order,
                 scale=s,
                 h_gap_mm=round(tm.sizes["h_gap"] * 1e3, 4),
+                box_scale=k,
                 nodes=tm.nodes,
                 tets=tm.tets,
                 ampere_turns=r.ampere_turns,

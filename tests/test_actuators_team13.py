@@ -65,6 +65,8 @@ def test_team13_coarse_run(tmp_path):
         ({"h_gap_mm =": "h_gap_mm = 5.0"}, "h_gap <= h_steel"),
         ({"channel_y_mm =": "channel_y_mm = [30.0, 65.0]"}, "channel_y"),
         ({"order =": "order = 3"}, "mesh.order = 3: must be >= 1 and <= 2"),
+        ({"seed =": "seed = 1\nh_steel_gap_mm = 5.0"}, "h_gap <= h_steel_gap <= h_steel"),
+        ({"seed =": "seed = 1\nh_steel_gap_mm = -1.0"}, "h_steel_gap"),
     ],
 )
 def test_bad_team13_configs(tmp_path, edits, match):

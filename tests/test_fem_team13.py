@@ -214,6 +214,37 @@ def test_section_flux_of_uniform_fields_is_exact(coarse):
         section_flux(mesh, g, field, "flange", 1.0 * MM, G=G)
 
 
+def test_plane_section_flux_and_locate(coarse):
+    """The plane-section check: a uniform field along a part gives its component exactly,
+    a field varying linearly across the width its mean (the midpoint rule is exact for
+    it), and the points are found in elements that hold them; a point outside the mesh
+    is refused."""
+    from fem.benchmarks.team13_geometry import locate, plane_section_flux
+
+    g, mesh = coarse.geometry, coarse.mesh
+    for part, c in (("plate", 30.0), ("flange", 2.1), ("flange", 60.0), ("web", 0.0)):
+        axis, sign = PART_DIRECTION[part]
+        d = np.zeros(3)
+        d[axis] = sign
+        y0, y1 = g.part_box(part)[1]
+
+        def field(els, pts, d=d):
+            return np.tile(0.7 * d, (len(els), 1))
+
+        def ramp(els, pts, d=d, y0=y0, y1=y1):  # 0.2 T to 1.2 T across the width
+            return (0.2 + (pts[:, 1:2] - y0) / (y1 - y0)) * d
+
+        assert plane_section_flux(mesh, g, field, part, c * MM) == pytest.approx(0.7, rel=1e-12)
+        assert plane_section_flux(mesh, g, ramp, part, c * MM) == pytest.approx(0.7, rel=1e-9)
+    rng = np.random.default_rng(0)
+    pts = rng.uniform([-0.2, -0.2, 0.0], [0.2, 0.2, 0.2], size=(500, 3))
+    els = locate(mesh, pts)
+    X = mesh.mapping().invF(pts.T[:, :, None], tind=els)[:, :, 0]
+    assert np.all(X >= -1e-9) and np.all(X.sum(axis=0) <= 1 + 1e-9)
+    with pytest.raises(ValueError, match="outside the mesh"):
+        locate(mesh, np.array([[0.0, 0.0, -0.01]]))
+
+
 @pytest.mark.slow
 def test_team13_coarse_solve(coarse):
     """A coarse solve (1.5 mm in the gaps, 3.2 mm in the steel, about 10^4 nodes): Newton

@@ -32,6 +32,7 @@ from fem.benchmarks.team13_geometry import (
     STEEL_PARTS,
     TABLE3_POINTS_MM,
     Team13Geometry,
+    plane_section_flux,
     section_flux,
     team13_winding,
 )
@@ -61,6 +62,11 @@ def _boxes(g: Team13Geometry, sizes: dict) -> list:
         ys = sorted((s * (g.channel_y[0] - m), s * (g.plate_half_y + m)))
         lo, hi = (xs[0], ys[0], fz0 - m), (xs[1], ys[1], g.half_height + m)
         out.append((sizes["h_gap"], lo, hi, 4 * m))
+        if sizes["h_steel_gap"] < sizes["h_steel"]:  # the flange's first `reach` from its tip
+            xs = sorted((s * fx0, s * (fx0 + sizes["steel_gap_reach"])))
+            ys = sorted(s * y for y in g.channel_y)
+            out.append((sizes["h_steel_gap"], (xs[0], ys[0], fz0), (xs[1], ys[1], g.half_height),
+                        10 * t))
         for part in STEEL_PARTS:
             b = g.part_box(part)
             lo, hi = b[:, 0].copy(), b[:, 1].copy()
@@ -69,6 +75,10 @@ def _boxes(g: Team13Geometry, sizes: dict) -> list:
             out.append((sizes["h_steel"], lo, hi, 10 * t))
     b = g.part_box("plate")
     out.append((sizes["h_steel"], b[:, 0], b[:, 1], 10 * t))
+    if sizes["h_steel_gap"] < sizes["h_steel"]:  # the plate's top `reach`
+        lo = b[:, 0].copy()
+        lo[2] = max(0.0, g.half_height - sizes["steel_gap_reach"])
+        out.append((sizes["h_steel_gap"], lo, b[:, 1], 10 * t))
     return out
 
 
@@ -77,6 +87,8 @@ def team13_mesh(
     h_steel: float = 1.6 * MM,
     h_far: float = 40 * MM,
     gap_margin: float = 2.0 * MM,
+    h_steel_gap: float | None = None,
+    steel_gap_reach: float = 20 * MM,
     scale: float = 1.0,
     seed: int = 1,
     geometry: Team13Geometry | None = None,
@@ -85,17 +97,20 @@ def team13_mesh(
 
     h_gap : in a box round each gap, ``gap_margin`` beyond the plate's end and the flange's
     tip on every side; h_steel : in the steel (and a transition of 10 thicknesses round
-    it); h_far : at the air box's far faces."""
+    it); h_steel_gap : in the steel next to the gaps, the flanges' first ``steel_gap_reach``
+    from their tips and the plate's top ``steel_gap_reach`` (None: h_steel); h_far : at the
+    air box's far faces."""
     import gmsh
 
     g = Team13Geometry() if geometry is None else geometry
+    hsg = h_steel if h_steel_gap is None else h_steel_gap
     sizes = dict(h_gap=h_gap * scale, h_steel=h_steel * scale, h_far=h_far * scale,
-                 gap_margin=gap_margin)
+                 gap_margin=gap_margin, h_steel_gap=hsg * scale, steel_gap_reach=steel_gap_reach)
     for k, v in sizes.items():
         if not (np.isfinite(v) and v > 0):
             raise ValueError(f"team13 mesh: {k} = {v!r} m must be > 0")
-    if not sizes["h_gap"] <= sizes["h_steel"] <= sizes["h_far"]:
-        raise ValueError("team13 mesh: need h_gap <= h_steel <= h_far")
+    if not sizes["h_gap"] <= sizes["h_steel_gap"] <= sizes["h_steel"] <= sizes["h_far"]:
+        raise ValueError("team13 mesh: need h_gap <= h_steel_gap <= h_steel <= h_far")
     t0 = time.perf_counter()
     gmsh.initialize(interruptible=False)
     try:
@@ -187,7 +202,8 @@ def team13_mesh(
 @dataclasses.dataclass
 class Team13Result:
     """One excitation: Table 1's section averages (T, by position), Table 2's |B| (T, by
-    x in mm), Table 3's |B| (T), the mirror channel's sections (a symmetry check)."""
+    x in mm), Table 3's |B| (T), the mirror channel's sections (a symmetry check) and the
+    plane sections' averages (:func:`plane_section_flux`, a check of the layer's)."""
 
     ampere_turns: float
     sections: dict
@@ -199,6 +215,10 @@ class Team13Result:
     seconds: float
     cpu_seconds: float
     line_search_shortfalls: int = 0  # Newton line searches stopped at their step limit
+    plane_sections: dict = dataclasses.field(default_factory=dict)
+    #: CPU s of the set-up every excitation shares (the coil's field on the steel's
+    #: surface, the assembly, the point finders); on the first excitation's result only.
+    setup_cpu_seconds: float = 0.0
 
 
 def team13_solve(
@@ -221,15 +241,20 @@ def team13_solve(
     ats = [float(a) for a in ampere_turns]
     if not ats or any(not np.isfinite(a) or a <= 0 for a in ats):
         raise ValueError(f"team13.ampere_turns = {ampere_turns!r}: need values > 0 A")
+    setup0 = time.process_time()
     g, mesh = tm.geometry, tm.mesh
     unit = team13_winding(1.0)
     src = coil_source([unit], layers=layers, corner_segments=corner_segments)
     prob = build_iron_problem(mesh, src, {k: steel for k in ("plate", *STEEL_PARTS)},
                               coils=[unit], normal_plane="mirror", order=order)
     finder = mesh.element_finder()
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(mesh.p[:, mesh.t].mean(axis=1).T)
     air = np.array([[x * MM, 20 * MM, 55 * MM] for x in air_x_mm])
     pts3 = np.array(TABLE3_POINTS_MM) * MM
     out, u, prev = [], None, None
+    setup = time.process_time() - setup0
     for at in ats:
         w0, c0 = time.perf_counter(), time.process_time()
         sol = solve_iron(prob, scale=at, u0=None if u is None else u * (at / prev), rtol=rtol)
@@ -246,7 +271,12 @@ def team13_solve(
             return np.linalg.norm(sol.element_B(finder(*p.T), p), axis=1).tolist()
 
         line = dict(zip(air_x_mm, point_B(air), strict=True))
-        out.append(Team13Result(at, sec, msec, line, point_B(pts3), sol.iterations,
-                                sol.residuals, time.perf_counter() - w0,
-                                time.process_time() - c0, sol.line_search_shortfalls))
+        res = Team13Result(at, sec, msec, line, point_B(pts3), sol.iterations, sol.residuals,
+                           time.perf_counter() - w0, time.process_time() - c0,
+                           sol.line_search_shortfalls, setup_cpu_seconds=0.0 if out else setup)
+        # the plane sections' check, outside the timing (a few CPU seconds)
+        res.plane_sections = {r["position"]: plane_section_flux(
+            mesh, g, sol.element_B, r["part"], r["coord_mm"] * MM, tree=tree)
+            for r in sections}
+        out.append(res)
     return out

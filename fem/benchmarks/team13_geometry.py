@@ -33,6 +33,8 @@ __all__ = [
     "STEEL_PARTS",
     "TABLE3_POINTS_MM",
     "Team13Geometry",
+    "locate",
+    "plane_section_flux",
     "section_flux",
     "team13_winding",
 ]
@@ -189,3 +191,57 @@ def section_flux(mesh, geometry: Team13Geometry, field_B, part: str, coord: floa
     dx = np.asarray(q.dx).reshape(-1)
     return float(-np.sum(dx * np.einsum("ki,ki->k", B, np.repeat(grad, nq, axis=0)))
                  / (width * thick))
+
+
+def locate(mesh, points: np.ndarray, tree=None) -> np.ndarray:
+    """The element (k,) holding each of ``points`` (k, 3) m, by the nearest element
+    centroids (10, then 40, 160, 640 of them for the points not yet found). scikit-fem's
+    ``element_finder`` falls back to testing every element for every point when one point
+    is not among its 10 nearest, which on a 10⁵-element mesh needs gigabytes; this does not.
+    tree : a ``scipy.spatial.cKDTree`` of the centroids (reused across calls). Raises
+    ``ValueError`` for a point outside the mesh."""
+    from scipy.spatial import cKDTree
+
+    if tree is None:
+        tree = cKDTree(mesh.p[:, mesh.t].mean(axis=1).T)
+    mapping = mesh.mapping()
+    P = np.asarray(points, float).T
+    out = -np.ones(P.shape[1], int)
+    todo = np.arange(P.shape[1])
+    for k in (10, 40, 160, 640):
+        if not len(todo):
+            break
+        ix = tree.query(P[:, todo].T, min(k, mesh.t.shape[1]))[1].reshape(len(todo), -1)
+        for j in range(ix.shape[1]):
+            if not len(todo):
+                break
+            e = ix[:, j]
+            X = mapping.invF(P[:, todo][:, :, None], tind=e)[:, :, 0]
+            ok = (X >= -1e-10).all(axis=0) & (1 - X.sum(axis=0) >= -1e-10)
+            out[todo[ok]] = e[ok]
+            todo, ix = todo[~ok], ix[~ok]
+    if len(todo):
+        raise ValueError(f"locate: {len(todo)} points outside the mesh")
+    return out
+
+
+def plane_section_flux(mesh, geometry: Team13Geometry, field_B, part: str, coord: float,
+                       n: tuple[int, int] = (16, 200), tree=None) -> float:
+    """The cross-check of :func:`section_flux`: the component of B along ``part`` averaged
+    over the plane section at ``coord`` (m; clipped 10 µm inside the part's ends), by the
+    midpoint rule on ``n`` = (across the thickness, across the width) cells, the field
+    evaluated pointwise in the element holding each point (T). On a plane cut the
+    discrete flux is not conserved from plane to plane (module doc); where the flux runs
+    along the part the two should agree closely. The channel at x > 0."""
+    axis, sign = PART_DIRECTION[part]
+    box = geometry.part_box(part)
+    lo, hi = box[axis]
+    c = float(np.clip(coord, lo + 1e-5, hi - 1e-5))
+    thick = 2 if part == "flange" else 0
+    a = box[thick, 0] + (np.arange(n[0]) + 0.5) / n[0] * np.diff(box[thick])[0]
+    b = box[1, 0] + (np.arange(n[1]) + 0.5) / n[1] * np.diff(box[1])[0]
+    A, W = np.meshgrid(a, b, indexing="ij")
+    P = np.zeros((A.size, 3))
+    P[:, axis], P[:, thick], P[:, 1] = c, A.ravel(), W.ravel()
+    B = np.asarray(field_B(locate(mesh, P, tree), P))
+    return float(sign * B[:, axis].mean())

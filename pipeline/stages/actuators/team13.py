@@ -85,6 +85,10 @@ class Mesh:
     h_steel: float = dataclasses.field(default=2.24 * MM, metadata=_POS_MM)
     h_far: float = dataclasses.field(default=28.0 * MM, metadata=_POS_MM)
     gap_margin: float = dataclasses.field(default=1.0 * MM, metadata=_POS_MM)
+    #: The steel's size next to the gaps (the flanges' and the plate's ``steel_gap_reach``
+    #: nearest them); unset: h_steel.
+    h_steel_gap: float | None = dataclasses.field(default=None, metadata=_POS_MM)
+    steel_gap_reach: float = dataclasses.field(default=20.0 * MM, metadata=_POS_MM)
     seed: int = dataclasses.field(default=1, metadata={"ge": 0})
     #: The elements: 1 (P1) or 2 (P2, :func:`fem.iron.magnetostatics.build_iron_problem`).
     order: int = dataclasses.field(default=2, metadata={"ge": 1, "le": 2})
@@ -92,6 +96,8 @@ class Mesh:
     def __post_init__(self):
         if not self.h_gap <= self.h_steel <= self.h_far:
             raise ValueError("need h_gap <= h_steel <= h_far (the mesh grows outward)")
+        if self.h_steel_gap is not None and not self.h_gap <= self.h_steel_gap <= self.h_steel:
+            raise ValueError("need h_gap <= h_steel_gap <= h_steel (the mesh grows outward)")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -142,7 +148,9 @@ def solve(cfg: Team13Config) -> Team13Run:
     m = cfg.mesh
     c0, w0 = time.process_time(), time.perf_counter()
     tm = bench.team13_mesh(h_gap=m.h_gap, h_steel=m.h_steel, h_far=m.h_far,
-                           gap_margin=m.gap_margin, seed=m.seed, geometry=cfg.geometry.build())
+                           gap_margin=m.gap_margin, h_steel_gap=m.h_steel_gap,
+                           steel_gap_reach=m.steel_gap_reach, seed=m.seed,
+                           geometry=cfg.geometry.build())
     mesh_cpu = time.process_time() - c0
     results = bench.team13_solve(tm, sections, cfg.ampere_turns, cfg.steel(),
                                  air_x_mm=tuple(r["x_mm"] for r in air), layers=cfg.coil.layers,
@@ -207,6 +215,7 @@ def write(cfg: Team13Config, run: Team13Run, outdir: Path) -> dict:
         unknowns=tm.unknowns(cfg.mesh.order),
         sizes_m=tm.sizes,
         mesh_cpu_s=round(run.mesh_cpu, 2),
+        setup_cpu_s=round(sum(r.setup_cpu_seconds for r in run.results), 2),
         newton_iterations={r.ampere_turns: r.newton_iterations for r in run.results},
         cpu_s={r.ampere_turns: round(r.cpu_seconds, 2) for r in run.results},
         wall_s={r.ampere_turns: round(r.seconds, 2) for r in run.results},
