@@ -380,6 +380,31 @@ def test_docs_quote_the_team20_p2_study():
     assert mod.markdown(root / "docs" / "data" / "team20_mesh_study_p2.csv") in doc
 
 
+def test_docs_quote_team20_box_and_gap_rows():
+    """The TEAM 20 far-box and gap-size rows (1000 AT): the changes the docs quote, against
+    the default P2 mesh's force, and the claim that the gap's refinement has levelled off."""
+    import csv
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    with open(root / "docs" / "data" / "team20_mesh_study_p2.csv") as fh:
+        rows = [r for r in csv.DictReader(fh) if float(r["ampere_turns"]) == 1000
+                and r["order"] == "2" and float(r["scale"]) == 1.0]
+    f = {(float(r["h_gap_mm"]), float(r["box_scale"])): float(r["force_eggshell_N"])
+         for r in rows}
+    doc = " ".join((root / "docs" / "fem-verification.md").read_text().split())
+    ref = f[(0.5, 1.0)]
+
+    def pct(v):
+        return 100 * (v / ref - 1)
+
+    assert (f"moves the force by {pct(f[(0.5, 1.5)]):+.2f} % and "
+            f"{pct(f[(0.5, 2.0)]):+.2f} %").replace("-", "−") in doc
+    assert f"lowers it by {-pct(f[(0.35, 1.0)]):.2f} % and {-pct(f[(0.25, 1.0)]):.2f} %" in doc
+    assert abs(f[(0.25, 1.0)] / f[(0.35, 1.0)] - 1) < 5e-4  # "no longer moves"
+    assert f"to {f[(0.25, 1.0)]:.3f} N" in doc
+
+
 def test_normal_plane_refuses_a_field_along_the_plane(coarse):
     """u = 0 on a plane holds only where the sources' field is normal to it: a uniform
     field along x lies in z = 0, its potential varies there, and the problem is refused;
