@@ -53,6 +53,9 @@ def test_worst_sections_as_documented(doc, default):
         assert f"{B[k]:.4f}/{Bp[k]:.4f}" in doc
         spread = abs(meas[k]["measured_G052_T"] - meas[k]["measured_G047_T"]) / mean[k] * 100
         assert f"{spread:.1f}" in doc
+        assert f"{100 * spread / abs(err[k]):.0f} %" in doc  # the spread against the error
+    # the wider gap reads the larger flux at 9 and 6 only
+    assert [k for k in kept if meas[k]["measured_G052_T"] > meas[k]["measured_G047_T"]] == [6, 9]
     dev = {k: abs(Bp[k] / B[k] - 1) * 100 for k in kept}
     assert f"agree to {max(v for k, v in dev.items() if k not in (18, 19)):.1f} %" in doc
     assert f"({max(dev[18], dev[19]):.1f} %)" in doc
