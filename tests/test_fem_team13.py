@@ -214,6 +214,37 @@ def test_section_flux_of_uniform_fields_is_exact(coarse):
         section_flux(mesh, g, field, "flange", 1.0 * MM, G=G)
 
 
+def test_plane_section_flux_and_locate(coarse):
+    """The plane-section check: a uniform field along a part gives its component exactly,
+    a field varying linearly across the width its mean (the midpoint rule is exact for
+    it), and the points are found in elements that hold them; a point outside the mesh
+    is refused."""
+    from fem.benchmarks.team13_geometry import locate, plane_section_flux
+
+    g, mesh = coarse.geometry, coarse.mesh
+    for part, c in (("plate", 30.0), ("flange", 2.1), ("flange", 60.0), ("web", 0.0)):
+        axis, sign = PART_DIRECTION[part]
+        d = np.zeros(3)
+        d[axis] = sign
+        y0, y1 = g.part_box(part)[1]
+
+        def field(els, pts, d=d):
+            return np.tile(0.7 * d, (len(els), 1))
+
+        def ramp(els, pts, d=d, y0=y0, y1=y1):  # 0.2 T to 1.2 T across the width
+            return (0.2 + (pts[:, 1:2] - y0) / (y1 - y0)) * d
+
+        assert plane_section_flux(mesh, g, field, part, c * MM) == pytest.approx(0.7, rel=1e-12)
+        assert plane_section_flux(mesh, g, ramp, part, c * MM) == pytest.approx(0.7, rel=1e-9)
+    rng = np.random.default_rng(0)
+    pts = rng.uniform([-0.2, -0.2, 0.0], [0.2, 0.2, 0.2], size=(500, 3))
+    els = locate(mesh, pts)
+    X = mesh.mapping().invF(pts.T[:, :, None], tind=els)[:, :, 0]
+    assert np.all(X >= -1e-9) and np.all(X.sum(axis=0) <= 1 + 1e-9)
+    with pytest.raises(ValueError, match="outside the mesh"):
+        locate(mesh, np.array([[0.0, 0.0, -0.01]]))
+
+
 @pytest.fixture(scope="module")
 def coarse_p1(coarse):
     """The P1 solve on the coarse mesh at 1000 and 3000 AT, shared by the two tests below
@@ -357,6 +388,31 @@ def test_docs_quote_the_team20_p2_study():
     spec.loader.exec_module(mod)
     doc = (root / "docs" / "fem-verification.md").read_text()
     assert mod.markdown(root / "docs" / "data" / "team20_mesh_study_p2.csv") in doc
+
+
+def test_docs_quote_team20_box_and_gap_rows():
+    """The TEAM 20 far-box and gap-size rows (1000 AT): the changes the docs quote, against
+    the default P2 mesh's force, and the claim that the gap's refinement has levelled off."""
+    import csv
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    with open(root / "docs" / "data" / "team20_mesh_study_p2.csv") as fh:
+        rows = [r for r in csv.DictReader(fh) if float(r["ampere_turns"]) == 1000
+                and r["order"] == "2" and float(r["scale"]) == 1.0]
+    f = {(float(r["h_gap_mm"]), float(r["box_scale"])): float(r["force_eggshell_N"])
+         for r in rows}
+    doc = " ".join((root / "docs" / "fem-verification.md").read_text().split())
+    ref = f[(0.5, 1.0)]
+
+    def pct(v):
+        return 100 * (v / ref - 1)
+
+    assert (f"moves the force by {pct(f[(0.5, 1.5)]):+.2f} % and "
+            f"{pct(f[(0.5, 2.0)]):+.2f} %").replace("-", "−") in doc
+    assert f"lowers it by {-pct(f[(0.35, 1.0)]):.2f} % and {-pct(f[(0.25, 1.0)]):.2f} %" in doc
+    assert abs(f[(0.25, 1.0)] / f[(0.35, 1.0)] - 1) < 5e-4  # "no longer moves"
+    assert f"to {f[(0.25, 1.0)]:.3f} N" in doc
 
 
 def test_normal_plane_refuses_a_field_along_the_plane(coarse):
