@@ -168,7 +168,8 @@ def main(argv=None) -> None:
         tm = team13_mesh(h_gap=hg * MM, h_steel=hs * MM, h_far=hf * MM, gap_margin=margin * MM,
                          h_steel_gap=hsg * MM)
         mesh_cpu = time.process_time() - c0
-        for r in team13_solve(tm, measured, args.ampere_turns, order=order):
+        for r in team13_solve(tm, measured, args.ampere_turns, order=order,
+                              plane_sections=args.sections_out is not None):
             e = errors(r.sections, measured) if r.ampere_turns == 1000 else np.array([np.nan])
             worst = kept[int(np.argmax(np.abs(e)))] if r.ampere_turns == 1000 else ""
             row = dict(h_gap_mm=hg, h_steel_mm=hs, h_steel_gap_mm=hsg, gap_margin_mm=margin,
@@ -184,7 +185,7 @@ def main(argv=None) -> None:
                        setup_cpu_s=round(r.setup_cpu_seconds, 1))
             out.append(row)
             print(" ".join(str(row[c]) for c in COLUMNS), flush=True)
-            for m in measured:
+            for m in measured if args.sections_out is not None else ():
                 mean = 0.5 * (m["measured_G052_T"] + m["measured_G047_T"])
                 b = r.sections[m["position"]]
                 per_section.append(dict(**{c: row[c] for c in COLUMNS[:6]},

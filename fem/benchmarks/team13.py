@@ -231,12 +231,15 @@ def team13_solve(
     corner_segments: int = 12,
     rtol: float = 1e-8,
     order: int = 1,
+    plane_sections: bool = False,
 ) -> list[Team13Result]:
     """Solve every excitation on ``tm`` (each warm-started from the previous one, scaled).
 
     sections : Table 1's rows (``position``, ``part``, ``coord_mm``), e.g. from
     :func:`fem.benchmarks.team13_data.read_measured`. order : the elements, 1 (P1) or 2
-    (P2; :func:`fem.iron.magnetostatics.build_iron_problem`)."""
+    (P2; :func:`fem.iron.magnetostatics.build_iron_problem`). plane_sections : also the
+    plane sections' averages (:attr:`Team13Result.plane_sections`, a check of the layer
+    flux the mesh study records; a few CPU seconds an excitation)."""
     steel = Team13Steel.from_csv() if steel is None else steel
     ats = [float(a) for a in ampere_turns]
     if not ats or any(not np.isfinite(a) or a <= 0 for a in ats):
@@ -248,9 +251,10 @@ def team13_solve(
     prob = build_iron_problem(mesh, src, {k: steel for k in ("plate", *STEEL_PARTS)},
                               coils=[unit], normal_plane="mirror", order=order)
     finder = mesh.element_finder()
-    from scipy.spatial import cKDTree
+    if plane_sections:
+        from scipy.spatial import cKDTree
 
-    tree = cKDTree(mesh.p[:, mesh.t].mean(axis=1).T)
+        tree = cKDTree(mesh.p[:, mesh.t].mean(axis=1).T)
     air = np.array([[x * MM, 20 * MM, 55 * MM] for x in air_x_mm])
     pts3 = np.array(TABLE3_POINTS_MM) * MM
     out, u, prev = [], None, None
@@ -274,9 +278,9 @@ def team13_solve(
         res = Team13Result(at, sec, msec, line, point_B(pts3), sol.iterations, sol.residuals,
                            time.perf_counter() - w0, time.process_time() - c0,
                            sol.line_search_shortfalls, setup_cpu_seconds=0.0 if out else setup)
-        # the plane sections' check, outside the timing (a few CPU seconds)
-        res.plane_sections = {r["position"]: plane_section_flux(
-            mesh, g, sol.element_B, r["part"], r["coord_mm"] * MM, tree=tree)
-            for r in sections}
+        if plane_sections:  # the plane sections' check, outside the timing
+            res.plane_sections = {r["position"]: plane_section_flux(
+                mesh, g, sol.element_B, r["part"], r["coord_mm"] * MM, tree=tree)
+                for r in sections}
         out.append(res)
     return out

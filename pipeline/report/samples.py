@@ -105,7 +105,8 @@ def summarise(folder: Path, *conditions: str) -> dict[str, Any] | None:
     if not rows:
         raise ValueError(f"{folder / 'samples.csv'}: no samples")
     tags = [m["d"] for c in rows[0] if (m := _TIP.match(c))]
-    inputs = [i["name"] for i in (read_json(folder / "study.json") or {}).get("inputs", [])]
+    study = read_json(folder / "study.json") or {}
+    inputs = [i["name"] for i in study.get("inputs", [])]
     if any(name not in inputs for name, _, _ in parsed):
         return None
     groups = [("all", rows)]
@@ -119,5 +120,5 @@ def summarise(folder: Path, *conditions: str) -> dict[str, Any] | None:
         "sides": [{"label": label, "n": len(rs), "cells": [_side(rs, t) for t in tags]}
                   for label, rs in groups],
         "timing": read_json(folder / "timing.json"),
-        "summary": read_json(folder / "study.json") or {},
+        "summary": study,
     }

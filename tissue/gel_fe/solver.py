@@ -35,14 +35,18 @@ def seeded_global_rng(seed: int = AMG_SEED):
         np.random.set_state(state)  # noqa: NPY002
 
 
+def _moduli(nu: float) -> tuple[float, float]:
+    """(G, 1/λ) per unit E; 1/λ = 0 at ν = 1/2."""
+    return 0.5 / (1.0 + nu), (1.0 + nu) * (1.0 - 2.0 * nu) / nu
+
+
 def mixed_system(mesh, nu: float):
     """Block matrix of the u–p problem per unit E, its bases and the u-unknown count."""
     from scipy.sparse import bmat
     from skfem import Basis, BilinearForm, ElementTetP1, ElementTetP2, ElementVector, asm
     from skfem.helpers import ddot, div, sym_grad
 
-    mu = 0.5 / (1.0 + nu)  # G per unit E
-    inv_lam = (1.0 + nu) * (1.0 - 2.0 * nu) / nu  # 1/λ per unit E (0 at ν = 1/2)
+    mu, inv_lam = _moduli(nu)
     ub = Basis(mesh, ElementVector(ElementTetP2()), intorder=2)
     pb = ub.with_element(ElementTetP1())
 
@@ -109,11 +113,10 @@ def nested_dissection(matrix) -> np.ndarray:
     """METIS's fill-reducing nested-dissection order of a structurally symmetric sparse
     matrix (its graph without the diagonal): a permutation of its rows."""
     import pymetis
+    from scipy.sparse import csr_matrix
 
     coo = matrix.tocoo()
     off = coo.row != coo.col
-    from scipy.sparse import csr_matrix
-
     graph = csr_matrix((np.ones(int(off.sum()), dtype=np.int8), (coo.row[off], coo.col[off])),
                        shape=matrix.shape)
     # METIS returns (perm, iperm): row i of the reordered matrix is row perm[i]
@@ -150,7 +153,7 @@ def _direct(Kff, nu: float):
     return solve
 
 
-def _minres(K, Kff, ub, pb, nu: float, free_u: np.ndarray):
+def _minres(Kff, ub, pb, nu: float, free_u: np.ndarray):
     """x, iterations = solve(b): MINRES with diag(AMG(A), S) (see :func:`solve_dirichlet`)."""
     import pyamg
     from scipy.sparse.linalg import LinearOperator, minres
@@ -161,8 +164,7 @@ def _minres(K, Kff, ub, pb, nu: float, free_u: np.ndarray):
             Kff[:nfu, :nfu], B=rigid_modes(ub, free_u), symmetry="symmetric",
             strength=("symmetric", {"theta": 0.0}), max_coarse=2000,
         ).aspreconditioner(cycle="V")
-    mu = 0.5 / (1.0 + nu)
-    inv_lam = (1.0 + nu) * (1.0 - 2.0 * nu) / nu
+    mu, inv_lam = _moduli(nu)
     lumped = np.asarray(pressure_mass(pb).sum(axis=1)).ravel()
     schur = (1.0 / (2.0 * mu) + inv_lam) * lumped
 
@@ -216,7 +218,7 @@ def solve_dirichlet(K, ub, pb, nu: float, dofs: np.ndarray, values: list[np.ndar
     Kff = Kf[:, free].tocsr()
     Kfd = Kf[:, dofs].tocsr()
     solve = (_direct(Kff, nu) if method == "direct"
-             else _minres(K, Kff, ub, pb, nu, free[free < n_u]))
+             else _minres(Kff, ub, pb, nu, free[free < n_u]))
     works, iters = [], 0
     for val in values:
         x = np.zeros(n)
